@@ -1,0 +1,15 @@
+# @package _global_
+# Navigation Type I: the goal changes (reward function), 2 task parameters (SPEC 1.2). REINFORCE by default.
+defaults:
+  - /env/env_schema@env
+  - /algo: reinforce
+
+env:
+  name: navigation_type1
+  family: navigation
+  nav_type: 1
+  horizon: 100
+
+context:
+  sigma: 0.25   # feature-space scale of the CRP likelihood; see README "Choices"
+  alpha: 0.5

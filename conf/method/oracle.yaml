@@ -1,0 +1,11 @@
+# Oracle: DaCoRL with the detector replaced by the generating-cluster labels (K_T = 4).
+defaults:
+  - distill_method_schema
+
+name: oracle
+assumes:
+  task_labels: true
+  num_contexts: false
+kd_lambda: 1.0
+distill_current_head: true
+distill_states: 256

@@ -1,0 +1,7 @@
+# A tenth of the paper's training with the paper's number of tests (10 per task).
+defaults:
+  - protocol_schema
+
+name: quick
+iterations_per_task: 100
+eval_every: 10

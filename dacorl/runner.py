@@ -1,0 +1,222 @@
+"""The runner: one continual-learning run over a task sequence, start to summary.
+
+It orchestrates and records; everything method-specific sits behind ``dacorl.methods.Method``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from dacorl.config import validate
+from dacorl.context import explore
+from dacorl.envs import AugmentedBatch, make_family
+from dacorl.evaluation import evaluate
+from dacorl.methods import make_method
+from dacorl.metrics import adjusted_rand_index, forgetting, r_bar_ave
+from dacorl.rollout import collect
+from dacorl.tasks import build_task_sequence
+from dacorl.tracking import Tracker, make_sinks
+
+log = logging.getLogger("dacorl")
+
+PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
+PACKAGES = ("torch", "numpy", "hydra-core", "omegaconf", "gymnasium", "mujoco", "mcap",
+            "rerun-sdk")
+
+
+def git_info() -> dict[str, str]:
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                                text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+        return {"commit": commit or "unknown", "dirty": str(bool(dirty.strip())).lower()}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": "unknown", "dirty": "unknown"}
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "host": platform.node()}
+    for p in PACKAGES:
+        try:
+            out[p] = importlib_metadata.version(p)
+        except importlib_metadata.PackageNotFoundError:
+            out[p] = "absent"
+    return out
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)
+
+
+def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
+    for kind, text in method.events:
+        tracker.log("/event", {"global_iteration": global_iteration, "kind": kind,
+                               "text": text})
+        log.info("event at iteration %d: %s: %s", global_iteration, kind, text)
+    method.events.clear()
+
+
+def run(cfg: DictConfig, out_dir: str | Path) -> dict:
+    """Train ``cfg.method`` on the task sequence of ``cfg.env``; write the run directory."""
+    validate(cfg)
+    torch.set_num_threads(1)  # several times faster than 2 threads for these small networks
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+
+    family = make_family(cfg.env)
+    t = cfg.tasks
+    seq = build_task_sequence(family, seed=t.seed, num_tasks=t.num_tasks,
+                              cluster_sizes=list(t.cluster_sizes), num_unseen=t.num_unseen,
+                              cluster_std=t.cluster_std,
+                              min_center_distance=t.min_center_distance)
+    T, ipt, every = seq.num_tasks, cfg.protocol.iterations_per_task, cfg.protocol.eval_every
+    batch = cfg.algo.batch_episodes
+    m_feat = cfg.context.feature_episodes
+    horizon = family.horizon
+
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng([cfg.seed, 0])  # training rollouts
+    method = make_method(cfg, family.obs_dim, family.act_dim, np.random.default_rng([cfg.seed, 1]))
+    feat_rng = np.random.default_rng([cfg.seed, 2])  # context-detection exploration
+
+    log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
+             cfg.protocol.name, ipt, every, PAPER_PROTOCOL)
+    log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
+             "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
+             cfg.seed, t.seed, T, family.obs_dim, family.act_dim)
+
+    tracker = Tracker(make_sinks(cfg, out_dir))
+    tracker.metadata("config", {"yaml": OmegaConf.to_yaml(cfg)})
+    tracker.metadata("versions", versions())
+    tracker.metadata("git", git_info())
+    tracker.metadata("tasks", {"params": json.dumps(seq.params.tolist()),
+                               "labels": json.dumps(seq.labels.tolist()),
+                               "unseen_params": json.dumps(seq.unseen_params.tolist()),
+                               "unseen_labels": json.dumps(seq.unseen_labels.tolist())})
+
+    episodes = {"context_detection": 0, "policy_learning": 0, "evaluation": 0,
+                "test_selection": 0}
+    env_steps = 0
+    # Test-time selection features do not depend on the policy: computed once per run.
+    test_expl = unseen_expl = None
+    if method.uses_features:
+        sel_rng = np.random.default_rng([cfg.seed, 3])
+        test_expl = explore(family, seq.params, seq.perm, m_feat, sel_rng)
+        unseen_expl = explore(family, seq.unseen_params, seq.perm, m_feat, sel_rng)
+        episodes["test_selection"] = (T + len(seq.unseen_params)) * m_feat
+
+    r_ave, eval_iters, initial = [], [], []
+    transfer = np.full((T, T), np.nan)
+    last_returns = None
+    n_tests = 0
+    bar = tqdm(total=T * ipt, file=sys.stderr, dynamic_ncols=True, leave=False,
+               disable=not (cfg.progress and sys.stderr.isatty()))
+    try:
+        for period in range(T):
+            expl = None
+            if method.uses_features:
+                expl = explore(family, seq.params[period:period + 1], seq.perm, m_feat,
+                               feat_rng)
+                episodes["context_detection"] += m_feat
+            k_before = method.num_contexts if period else 0
+            z = method.start_period(period, expl, int(seq.labels[period]))
+            tracker.log("/period", {"period": period, "context": z,
+                                    "true_context": int(seq.labels[period]),
+                                    "new_context": method.num_contexts > k_before,
+                                    "feature": None if expl is None else expl.features[0],
+                                    "task_params": seq.params[period],
+                                    **method.context_state()})
+            drain_events(method, tracker, period * ipt)
+            env = AugmentedBatch(family, np.repeat(seq.params[period][None], batch, axis=0),
+                                 seq.perm, rng)
+            for it in range(ipt):
+                ro = collect(env, lambda o: method.act(o, rng), horizon)
+                train_return = float(ro.episode_returns.mean())
+                if it == 0:
+                    initial.append(train_return)
+                losses = method.update(ro)
+                episodes["policy_learning"] += batch
+                env_steps += ro.num_steps
+                gi = period * ipt + it + 1
+                tracker.log("/train", {"global_iteration": gi, "period": period,
+                                       "iteration": it + 1, "context": z,
+                                       "train_return": train_return, **losses,
+                                       "wall_time_s": time.perf_counter() - t_start})
+                drain_events(method, tracker, gi)
+                bar.update(1)
+                if (it + 1) % every:
+                    continue
+                keys = method.select(test_expl, seq.labels)
+                eval_rng = np.random.default_rng([cfg.seed, 4, n_tests])
+                last_returns = evaluate(method, family, seq.params, seq.perm, keys,
+                                        cfg.eval.episodes, eval_rng, cfg.eval.deterministic)
+                n_tests += 1
+                episodes["evaluation"] += T * cfg.eval.episodes
+                r_ave.append(float(last_returns.mean()))
+                eval_iters.append(gi)
+                tracker.log("/test", {"global_iteration": gi, "period": period,
+                                      "iteration": it + 1, "returns": last_returns,
+                                      "policy_keys": keys, "R_ave": r_ave[-1],
+                                      "R_bar_ave": r_bar_ave(r_ave),
+                                      "wall_time_s": time.perf_counter() - t_start})
+                tracker.flush()
+                bar.set_postfix(period=f"{period + 1}/{T}", R_ave=f"{r_ave[-1]:.2f}",
+                                K=method.num_contexts, refresh=False)
+            transfer[:, period] = last_returns
+            log.info("period %d/%d: context %d (true %d), K=%d, R_ave %.3f", period + 1, T, z,
+                     seq.labels[period], method.num_contexts, r_ave[-1])
+
+        generalization = float("nan")
+        if len(seq.unseen_params) and cfg.eval.generalization_episodes > 0:
+            keys = method.select(unseen_expl, seq.unseen_labels)
+            g_rng = np.random.default_rng([cfg.seed, 5])
+            g = evaluate(method, family, seq.unseen_params, seq.perm, keys,
+                         cfg.eval.generalization_episodes, g_rng, cfg.eval.deterministic)
+            generalization = float(g.mean())
+            episodes["evaluation"] += len(seq.unseen_params) * cfg.eval.generalization_episodes
+
+        summary = {
+            "env": cfg.env.name, "method": cfg.method.name, "seed": int(cfg.seed),
+            "tasks_seed": int(t.seed), "protocol": cfg.protocol.name,
+            "algo": cfg.algo.name, "head_init": cfg.head_init.name,
+            "alpha": float(cfg.context.alpha), "sigma": float(cfg.context.sigma),
+            "assumes": OmegaConf.to_container(cfg.method.assumes),
+            "R_bar_ave": r_bar_ave(r_ave), "R_ave": r_ave, "eval_iterations": eval_iters,
+            "transfer_matrix": transfer.tolist(), "forgetting": forgetting(transfer),
+            "initial_performance": float(np.mean(initial)), "generalization": generalization,
+            "num_contexts": int(method.num_contexts),
+            "context_assignments": [int(a) for a in method.assignments],
+            "true_contexts": seq.labels.tolist(),
+            "ari": adjusted_rand_index(seq.labels, method.assignments),
+            "episodes": episodes, "env_steps": int(env_steps), "iterations": T * ipt,
+            "wall_time_s": time.perf_counter() - t_start,
+            "git": git_info(), "versions": versions(),
+            **method.summary_extra(),
+        }
+        tracker.log("/summary", summary)
+        write_json_atomic(out_dir / "summary.json", summary)
+        log.info("done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
+                 summary["R_bar_ave"], summary["forgetting"], summary["num_contexts"],
+                 summary["ari"], summary["wall_time_s"])
+        return summary
+    finally:
+        bar.close()
+        tracker.close()

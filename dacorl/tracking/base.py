@@ -1,0 +1,90 @@
+"""One place that logs: the runner emits each record once to a Tracker, which fans it out to
+its sinks (the MCAP record today; rerun and others plug in as one more Sink)."""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+
+#: topic -> JSON schema of its records; documented in the README.
+TOPICS: dict[str, dict] = {
+    "/train": {
+        "title": "one policy iteration",
+        "properties": {
+            "global_iteration": {"type": "integer"}, "period": {"type": "integer"},
+            "iteration": {"type": "integer"}, "context": {"type": "integer"},
+            "train_return": {"type": "number"}, "loss_rl": {"type": "number"},
+            "loss_total": {"type": "number"}, "grad_norm": {"type": "number"},
+            "loss_distill": {"type": "number"}, "wall_time_s": {"type": "number"},
+        },
+    },
+    "/test": {
+        "title": "one test on all tasks",
+        "properties": {
+            "global_iteration": {"type": "integer"}, "period": {"type": "integer"},
+            "iteration": {"type": "integer"},
+            "returns": {"type": "array", "items": {"type": "number"}},
+            "policy_keys": {"type": "array", "items": {"type": "integer"}},
+            "R_ave": {"type": "number"}, "R_bar_ave": {"type": "number"},
+            "wall_time_s": {"type": "number"},
+        },
+    },
+    "/period": {
+        "title": "context assignment at the start of a period",
+        "properties": {
+            "period": {"type": "integer"}, "context": {"type": "integer"},
+            "true_context": {"type": "integer"}, "new_context": {"type": "boolean"},
+            "num_contexts": {"type": "integer"},
+            "posterior": {"type": "array", "items": {"type": "number"}},
+            "counts": {"type": "array", "items": {"type": "number"}},
+            "centroids": {"type": "array", "items": {"type": "array"}},
+            "feature": {"type": "array", "items": {"type": "number"}},
+            "task_params": {"type": "array", "items": {"type": "number"}},
+        },
+    },
+    "/event": {
+        "title": "a discrete event: a new context, a detected shift, ...",
+        "properties": {"global_iteration": {"type": "integer"}, "kind": {"type": "string"},
+                       "text": {"type": "string"}},
+    },
+    "/summary": {"title": "the run's summary.json, written once at the end",
+                 "properties": {}},
+}
+
+
+class Sink(ABC):
+    @abstractmethod
+    def metadata(self, name: str, data: dict[str, str]) -> None: ...
+
+    @abstractmethod
+    def log(self, topic: str, record: dict, time_ns: int) -> None: ...
+
+    @abstractmethod
+    def flush(self) -> None: ...
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+
+class Tracker:
+    def __init__(self, sinks: list[Sink]):
+        self.sinks = sinks
+
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        for s in self.sinks:
+            s.metadata(name, data)
+
+    def log(self, topic: str, record: dict) -> None:
+        if topic not in TOPICS:
+            raise KeyError(f"unknown topic {topic!r}; known: {', '.join(TOPICS)}")
+        t = time.time_ns()
+        for s in self.sinks:
+            s.log(topic, record, t)
+
+    def flush(self) -> None:
+        for s in self.sinks:
+            s.flush()
+
+    def close(self) -> None:
+        for s in self.sinks:
+            s.close()

@@ -1,0 +1,36 @@
+"""Train one continual-learning run (or a sweep with -m).
+
+    python launch/train.py env=navigation_type2 method=dacorl protocol=quick seed=1
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from dacorl.config import ConfigError, register_configs, validate
+from dacorl.runner import run
+
+register_configs()
+CONF = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+@hydra.main(version_base="1.3", config_path=CONF, config_name="config")
+def main(cfg: DictConfig) -> float:
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        validate(cfg)  # sweeps: each job's own values (single runs were checked before start)
+    except ConfigError as e:
+        shutil.rmtree(out_dir, ignore_errors=True)  # nothing half-written stays behind
+        print(f"Error: {e}", file=sys.stderr)
+        sys.exit(2)
+    return run(cfg, out_dir)["R_bar_ave"]
+
+
+if __name__ == "__main__":
+    main()
