@@ -24,7 +24,8 @@ class OracleContexts:
 
     @property
     def centroids(self) -> np.ndarray:
-        return np.array([s / m for s, m in zip(self._sum, self._m, strict=True)]).reshape(len(self._m), -1)
+        means = [s / m for s, m in zip(self._sum, self._m, strict=True)]
+        return np.array(means).reshape(len(self._m), -1)
 
     @property
     def counts(self) -> np.ndarray:

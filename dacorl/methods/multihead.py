@@ -102,7 +102,8 @@ class MultiHeadMethod(Method):
             return np.zeros(len(labels), dtype=int)
         features = exploration.features
         if isinstance(self.contexts, OracleContexts):
-            return np.array([self.contexts.infer(x, y) for x, y in zip(features, labels, strict=True)])
+            pairs = zip(features, labels, strict=True)
+            return np.array([self.contexts.infer(x, y) for x, y in pairs])
         return np.array([self.contexts.infer(x) for x in features])
 
     def act_selected(self, obs, keys, rng, deterministic):
