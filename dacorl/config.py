@@ -16,6 +16,8 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from dacorl.methods.schemas import register_method_schemas
+
 
 class ConfigError(ValueError):
     """A config value outside its allowed range; the message names the key."""
@@ -41,22 +43,15 @@ class AlgoConfig:
 
 
 @dataclass
-class Assumes:
-    task_labels: bool = False
-    num_contexts: bool = False
-
-
-@dataclass
-class MethodConfig:
-    name: str = MISSING
-    assumes: Assumes = field(default_factory=Assumes)
-
-
-@dataclass
-class DistillMethodConfig(MethodConfig):
-    kd_lambda: float = 1.0
-    distill_current_head: bool = True
-    distill_states: int = 256
+class PPOConfig(AlgoConfig):
+    lr: float = 1e-3
+    optimizer: str = "adam"
+    epochs: int = 5
+    clip: float = 0.2
+    gae_lambda: float = 1.0
+    normalize_advantages: bool = True
+    baseline_ridge: float = 1e-5
+    max_grad_norm: float = 0.0  # 0 = no clipping
 
 
 @dataclass
@@ -121,8 +116,8 @@ def register_configs() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="env", name="env_schema", node=EnvConfig)
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
-    cs.store(group="method", name="method_schema", node=MethodConfig)
-    cs.store(group="method", name="distill_method_schema", node=DistillMethodConfig)
+    cs.store(group="algo", name="ppo_schema", node=PPOConfig)
+    register_method_schemas(cs)
     cs.store(group="head_init", name="head_init_schema", node=HeadInitConfig)
     cs.store(group="protocol", name="protocol_schema", node=ProtocolConfig)
 

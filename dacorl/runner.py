@@ -172,10 +172,12 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
                 episodes["evaluation"] += T * cfg.eval.episodes
                 r_ave.append(float(last_returns.mean()))
                 eval_iters.append(gi)
+                f_so_far = forgetting(transfer[:, :period]) if period else None
                 tracker.log("/test", {"global_iteration": gi, "period": period,
                                       "iteration": it + 1, "returns": last_returns,
                                       "policy_keys": keys, "R_ave": r_ave[-1],
                                       "R_bar_ave": r_bar_ave(r_ave),
+                                      "forgetting": f_so_far,
                                       "wall_time_s": time.perf_counter() - t_start})
                 tracker.flush()
                 bar.set_postfix(period=f"{period + 1}/{T}", R_ave=f"{r_ave[-1]:.2f}",

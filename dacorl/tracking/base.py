@@ -26,6 +26,7 @@ TOPICS: dict[str, dict] = {
             "returns": {"type": "array", "items": {"type": "number"}},
             "policy_keys": {"type": "array", "items": {"type": "integer"}},
             "R_ave": {"type": "number"}, "R_bar_ave": {"type": "number"},
+            "forgetting": {"type": ["number", "null"]},
             "wall_time_s": {"type": "number"},
         },
     },
