@@ -9,6 +9,7 @@ before any work.
 from __future__ import annotations
 
 import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -169,6 +170,14 @@ def check_writable(directory: str | os.PathLike) -> None:
     probe = d
     while not probe.exists():
         probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+    try:  # really try: permission bits mean little to root, and /proc-like trees lie
+        if not probe.is_dir():
+            raise OSError(f"{probe} is not a directory")
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+        if probe != d:  # the part of the path to create must be creatable too
+            trial = Path(tempfile.mkdtemp(dir=probe))
+            trial.rmdir()
+    except OSError as e:
         raise ConfigError(f"hydra.run.dir / hydra.sweep.dir must be a writable location "
-                          f"(cannot write under {probe} for {d})")
+                          f"(cannot write under {probe} for {d}: {e.strerror or e})") from None
