@@ -28,6 +28,7 @@ from dacorl.methods import make_method
 from dacorl.metrics import adjusted_rand_index, forgetting, r_bar_ave
 from dacorl.rollout import collect
 from dacorl.tasks import build_task_sequence
+from dacorl.threads import use_one_thread
 from dacorl.tracking import Tracker, make_sinks
 
 log = logging.getLogger("dacorl")
@@ -76,7 +77,7 @@ def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
 def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     """Train ``cfg.method`` on the task sequence of ``cfg.env``; write the run directory."""
     validate(cfg)
-    torch.set_num_threads(1)  # several times faster than 2 threads for these small networks
+    use_one_thread()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()

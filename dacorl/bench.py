@@ -1,0 +1,173 @@
+"""Benchmarks, measured side by side in one process with one torch thread.
+
+    python -m dacorl.bench                 # navigation: iteration vs. its network-math floor
+    python -m dacorl.bench --envs navigation_type1 navigation_type3 --repeats 30
+
+For each env it times, interleaved round-robin so machine noise hits all alike (medians):
+
+- ``floor``: the network math of one REINFORCE iteration done lean, nothing else: 100 batched
+  policy forwards + Gaussian noise at batch 16, then one torch update (forward, backward, SGD)
+  over the 1,600 states;
+- ``naive``, ``dacorl_k1``, ``dacorl_k5``: one whole training iteration as the runner does it
+  (batched env rollout with recording, return-to-go, update; DaCoRL with distillation over
+  1 or 5 heads);
+- ``gym_loop``: the same iteration through 16 gymnasium envs stepped one by one with a torch
+  forward per step, the per-env-object style of the reference code, for scale.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from dacorl.config import AlgoConfig
+from dacorl.context import CRPContextDetector, SingleContext
+from dacorl.envs import AugmentedBatch
+from dacorl.envs.navigation import NavigationFamily
+from dacorl.methods.multihead import MultiHeadMethod
+from dacorl.policy import MultiHeadPolicy, gaussian_log_prob
+from dacorl.rollout import collect
+from dacorl.tasks import build_task_sequence
+from dacorl.threads import use_one_thread
+
+
+def _cfg(method: str):
+    return OmegaConf.create({
+        "method": {"name": method, "kd_lambda": 1.0, "distill_current_head": True,
+                   "distill_states": 256},
+        "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
+        "head_init": {"name": "nearest_head"},
+    })
+
+
+def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng) -> None:
+    obs = rng.normal(size=(16, obs_dim)).astype(np.float32)
+    states, acts = np.empty((100, 16, obs_dim), np.float32), np.empty((100, 16, 2), np.float32)
+    for t in range(100):
+        a = policy.act_numpy(obs, 0, rng)
+        states[t], acts[t] = obs, a
+    s = torch.from_numpy(states.reshape(-1, obs_dim))
+    a = torch.from_numpy(acts.reshape(-1, 2))
+    g = torch.from_numpy(rng.normal(size=1600).astype(np.float32))
+    loss = -(policy.log_prob(s, a, 0) * g).mean()
+    opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+    opt.step()
+
+
+def _method(name: str, family, heads: int, rng):
+    if name == "naive":
+        m = MultiHeadMethod(_cfg("naive"), family.obs_dim, family.act_dim, SingleContext(),
+                            expandable=False, distill=False, rng=rng)
+        m.start_period(0, None, 0)
+        return m
+    det = CRPContextDetector(alpha=1e9, sigma=1e-3)  # every task its own context
+    m = MultiHeadMethod(_cfg("dacorl"), family.obs_dim, family.act_dim, det, expandable=True,
+                        distill=True, rng=rng)
+
+    class _X:  # a one-task exploration stand-in: only the feature is read
+        def __init__(self, k):
+            self.features = np.full((1, family.obs_dim), float(k))
+
+    for k in range(heads):
+        m.start_period(k, _X(k), 0)
+    return m
+
+
+def _gym_loop(policy: MultiHeadPolicy, opt, nav_type: int, task, rng) -> None:
+    envs = [gym.make("dacorl/Navigation-v0", nav_type=nav_type, task=task) for _ in range(16)]
+    obs_l, act_l, rew_l = [], [], []
+    for env in envs:
+        o, _ = env.reset()
+        for _ in range(100):
+            x = torch.as_tensor(np.concatenate([o, task]), dtype=torch.float32)[None]
+            with torch.no_grad():
+                mean, log_std = policy.dist_params(x, 0)
+                a = (mean + log_std.exp() * torch.randn_like(mean))[0].numpy()
+            obs_l.append(x[0])
+            act_l.append(a)
+            o, r, term, trunc, _ = env.step(a)
+            rew_l.append(r)
+            if term or trunc:
+                break
+    s = torch.stack(obs_l)
+    a = torch.as_tensor(np.array(act_l))
+    g = torch.as_tensor(np.array(rew_l), dtype=torch.float32)
+    mean, log_std = policy.dist_params(s, 0)
+    loss = -(gaussian_log_prob(mean, log_std, a) * g).mean()
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+
+
+def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> dict:
+    use_one_thread()
+    torch.manual_seed(0)
+    nav_type = int(env_name[-1])
+    family = NavigationFamily(nav_type)
+    seq = build_task_sequence(family, seed=0, num_tasks=50, cluster_sizes=[12, 12, 12, 14],
+                              num_unseen=0, cluster_std=0.05, min_center_distance=0.2)
+    rng = np.random.default_rng(0)
+    env = AugmentedBatch(family, np.repeat(seq.params[:1], 16, axis=0), seq.perm, rng)
+    floor_policy = MultiHeadPolicy(family.obs_dim, 2)
+    floor_opt = torch.optim.SGD(floor_policy.parameters(), lr=0.02)
+    gym_policy = MultiHeadPolicy(family.obs_dim, 2)
+    gym_opt = torch.optim.SGD(gym_policy.parameters(), lr=0.02)
+    methods = {"naive": _method("naive", family, 1, rng),
+               "dacorl_k1": _method("dacorl", family, 2, rng),  # 2nd period: teacher on
+               "dacorl_k5": _method("dacorl", family, 5, rng)}
+
+    def runner_iteration(m):
+        def f():
+            ro = collect(env, lambda o: m.act(o, rng), family.horizon)
+            m.update(ro)
+        return f
+
+    jobs = {"floor": lambda: _floor_iteration(floor_policy, floor_opt, family.obs_dim, rng),
+            **{k: runner_iteration(m) for k, m in methods.items()},
+            "gym_loop": lambda: _gym_loop(gym_policy, gym_opt, nav_type, seq.params[0], rng)}
+    times: dict[str, list[float]] = {k: [] for k in jobs}
+    for f in jobs.values():  # warm-up
+        f()
+    for r in range(repeats):
+        for k, f in jobs.items():
+            if k == "gym_loop" and r % 4:  # slow: a quarter of the repeats is plenty
+                continue
+            t0 = time.perf_counter()
+            f()
+            times[k].append((time.perf_counter() - t0) * 1e3)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    out = {"env": env_name, "repeats": repeats, "median_ms": med}
+    out["ratio_to_floor"] = {k: med[k] / med["floor"] for k in med if k != "floor"}
+    # dacorl_k1 has heads 0 and 1 (a period after the first); "k1" names one distilled head
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m dacorl.bench", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--envs", nargs="+", default=["navigation_type1"])
+    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    args = ap.parse_args(argv)
+    results = [bench_navigation(e, args.repeats) for e in args.envs if e.startswith("navig")]
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
+    for r in results:
+        print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
+        for k, v in r["median_ms"].items():
+            ratio = "" if k == "floor" else f"  {r['ratio_to_floor'][k]:.2f}x floor"
+            print(f"  {k:10s} {v:8.2f}{ratio}")
+
+
+if __name__ == "__main__":
+    main()
