@@ -110,6 +110,7 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     progress: bool = True
+    resume: bool = False  # continue from the run directory's checkpoint
 
 
 def register_configs() -> None:

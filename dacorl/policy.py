@@ -38,6 +38,14 @@ class MultiHeadPolicy(nn.Module):
         self.heads = nn.ModuleList(Head(hidden, act_dim) for _ in range(num_heads))
         self._np_cache: list | None = None
 
+    def __getstate__(self):
+        # numpy views must be rebuilt on the unpickled tensors, never pickled as copies
+        state = super().__getstate__() if hasattr(super(), "__getstate__") else dict(
+            self.__dict__)
+        state = dict(state)
+        state["_np_cache"] = None
+        return state
+
     @property
     def num_heads(self) -> int:
         return len(self.heads)

@@ -5,12 +5,15 @@ It orchestrates and records; everything method-specific sits behind ``dacorl.met
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import platform
+import signal
 import subprocess
 import sys
+import threading
 import time
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -20,6 +23,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from dacorl.checkpoint import load_checkpoint, save_checkpoint
 from dacorl.config import validate
 from dacorl.context import explore
 from dacorl.envs import AugmentedBatch, make_family
@@ -66,6 +70,35 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def wants_resume(cfg) -> bool:
+    """``resume=true``, or a SLURM job that was requeued (its restart count is set)."""
+    return bool(cfg.resume) or int(os.environ.get("SLURM_RESTART_COUNT", "0") or 0) > 0
+
+
+class StopFlag:
+    """Turns SIGTERM/SIGINT into a request honoured at the next iteration boundary."""
+
+    def __init__(self):
+        self.requested = False
+        self.signal_name = ""
+
+    def _handle(self, signum, frame):
+        self.requested = True
+        self.signal_name = signal.Signals(signum).name
+
+    @contextlib.contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield self  # signals can only be handled on the main thread (e.g. joblib workers)
+            return
+        old = {s: signal.signal(s, self._handle) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            yield self
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
 def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
     for kind, text in method.events:
         tracker.log("/event", {"global_iteration": global_iteration, "kind": kind,
@@ -74,8 +107,19 @@ def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
     method.events.clear()
 
 
+class Interrupted(Exception):
+    """SIGTERM/SIGINT arrived: the run checkpointed and stops; ``resume=true`` continues it."""
+
+
+EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "try again": the run is resumable
+
+
 def run(cfg: DictConfig, out_dir: str | Path) -> dict:
-    """Train ``cfg.method`` on the task sequence of ``cfg.env``; write the run directory."""
+    """Train ``cfg.method`` on the task sequence of ``cfg.env``; write the run directory.
+
+    With ``cfg.resume`` (or under a SLURM requeue) an existing checkpoint in ``out_dir`` is
+    continued; the result is identical to an uninterrupted run's apart from timings.
+    """
     validate(cfg)
     use_one_thread()
     out_dir = Path(out_dir)
@@ -93,13 +137,33 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     m_feat = cfg.context.feature_episodes
     horizon = family.horizon
 
-    torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng([cfg.seed, 0])  # training rollouts
-    method = make_method(cfg, family.obs_dim, family.act_dim, np.random.default_rng([cfg.seed, 1]))
-    feat_rng = np.random.default_rng([cfg.seed, 2])  # context-detection exploration
+    ckpt = load_checkpoint(out_dir) if wants_resume(cfg) else None
+    if ckpt is None:
+        torch.manual_seed(cfg.seed)
+        st = {
+            "rng": np.random.default_rng([cfg.seed, 0]),  # training rollouts
+            "feat_rng": np.random.default_rng([cfg.seed, 2]),  # context-detection exploration
+            "method": make_method(cfg, family.obs_dim, family.act_dim,
+                                  np.random.default_rng([cfg.seed, 1])),
+            "period": 0, "iteration": 0, "context": 0, "part": 0, "elapsed_s": 0.0,
+            "r_ave": [], "eval_iters": [], "initial": [], "n_tests": 0,
+            "transfer": np.full((T, T), np.nan), "last_returns": None,
+            "episodes": {"context_detection": 0, "policy_learning": 0, "evaluation": 0,
+                         "test_selection": 0},
+            "env_steps": 0,
+        }
+    else:
+        st = ckpt
+        st["part"] += 1
+        torch.set_rng_state(st.pop("torch_rng"))
+    method, rng = st["method"], st["rng"]
 
-    log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
-             cfg.protocol.name, ipt, every, PAPER_PROTOCOL)
+    if ckpt is None:
+        log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
+                 cfg.protocol.name, ipt, every, PAPER_PROTOCOL)
+    else:
+        log.info("resuming from the checkpoint at period %d, iteration %d (part %d)",
+                 st["period"] + 1, st["iteration"], st["part"])
     log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
              "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
              cfg.seed, t.seed, T, family.obs_dim, family.act_dim)
@@ -112,11 +176,14 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
                                "labels": json.dumps(seq.labels.tolist()),
                                "unseen_params": json.dumps(seq.unseen_params.tolist()),
                                "unseen_labels": json.dumps(seq.unseen_labels.tolist())})
+    if st["part"]:
+        tracker.metadata("resume", {"part": str(st["part"]),
+                                    "global_iteration": str(st["period"] * ipt
+                                                            + st["iteration"])})
 
-    episodes = {"context_detection": 0, "policy_learning": 0, "evaluation": 0,
-                "test_selection": 0}
-    env_steps = 0
-    # Test-time selection features do not depend on the policy: computed once per run.
+    episodes = st["episodes"]
+    # Test-time selection features do not depend on the policy: computed once per run
+    # (and recomputed identically on resume: their generator is seeded afresh).
     test_expl = unseen_expl = None
     if method.uses_features:
         sel_rng = np.random.default_rng([cfg.seed, 3])
@@ -124,68 +191,97 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
         unseen_expl = explore(family, seq.unseen_params, seq.perm, m_feat, sel_rng)
         episodes["test_selection"] = (T + len(seq.unseen_params)) * m_feat
 
-    r_ave, eval_iters, initial = [], [], []
-    transfer = np.full((T, T), np.nan)
-    last_returns = None
-    n_tests = 0
-    bar = tqdm(total=T * ipt, file=sys.stderr, dynamic_ncols=True, leave=False,
+    def elapsed() -> float:
+        return st["elapsed_s"] + time.perf_counter() - t_start
+
+    def checkpoint() -> None:
+        state = {k: v for k, v in st.items()}
+        state["elapsed_s"] = elapsed()
+        state["torch_rng"] = torch.get_rng_state()
+        save_checkpoint(out_dir, state)
+
+    r_ave, transfer = st["r_ave"], st["transfer"]
+    stop = StopFlag()
+    bar = tqdm(total=T * ipt, initial=st["period"] * ipt + st["iteration"], file=sys.stderr,
+               dynamic_ncols=True, leave=False,
                disable=not (cfg.progress and sys.stderr.isatty()))
     try:
-        for period in range(T):
-            expl = None
-            if method.uses_features:
-                expl = explore(family, seq.params[period:period + 1], seq.perm, m_feat,
-                               feat_rng)
-                episodes["context_detection"] += m_feat
-            k_before = method.num_contexts if period else 0
-            z = method.start_period(period, expl, int(seq.labels[period]))
-            tracker.log("/period", {"period": period, "context": z,
-                                    "true_context": int(seq.labels[period]),
-                                    "new_context": method.num_contexts > k_before,
-                                    "feature": None if expl is None else expl.features[0],
-                                    "task_params": seq.params[period],
-                                    **method.context_state()})
-            drain_events(method, tracker, period * ipt)
-            env = AugmentedBatch(family, np.repeat(seq.params[period][None], batch, axis=0),
-                                 seq.perm, rng)
-            for it in range(ipt):
-                ro = collect(env, lambda o: method.act(o, rng), horizon)
-                train_return = float(ro.episode_returns.mean())
-                if it == 0:
-                    initial.append(train_return)
-                losses = method.update(ro)
-                episodes["policy_learning"] += batch
-                env_steps += ro.num_steps
-                gi = period * ipt + it + 1
-                tracker.log("/train", {"global_iteration": gi, "period": period,
-                                       "iteration": it + 1, "context": z,
-                                       "train_return": train_return, **losses,
-                                       "wall_time_s": time.perf_counter() - t_start})
-                drain_events(method, tracker, gi)
-                bar.update(1)
-                if (it + 1) % every:
-                    continue
-                keys = method.select(test_expl, seq.labels)
-                eval_rng = np.random.default_rng([cfg.seed, 4, n_tests])
-                last_returns = evaluate(method, family, seq.params, seq.perm, keys,
-                                        cfg.eval.episodes, eval_rng, cfg.eval.deterministic)
-                n_tests += 1
-                episodes["evaluation"] += T * cfg.eval.episodes
-                r_ave.append(float(last_returns.mean()))
-                eval_iters.append(gi)
-                f_so_far = forgetting(transfer[:, :period]) if period else None
-                tracker.log("/test", {"global_iteration": gi, "period": period,
-                                      "iteration": it + 1, "returns": last_returns,
-                                      "policy_keys": keys, "R_ave": r_ave[-1],
-                                      "R_bar_ave": r_bar_ave(r_ave),
-                                      "forgetting": f_so_far,
-                                      "wall_time_s": time.perf_counter() - t_start})
-                tracker.flush()
-                bar.set_postfix(period=f"{period + 1}/{T}", R_ave=f"{r_ave[-1]:.2f}",
-                                K=method.num_contexts, refresh=False)
-            transfer[:, period] = last_returns
-            log.info("period %d/%d: context %d (true %d), K=%d, R_ave %.3f", period + 1, T, z,
-                     seq.labels[period], method.num_contexts, r_ave[-1])
+        with stop.installed():
+            while st["period"] < T:
+                period = st["period"]
+                if st["iteration"] == 0:
+                    expl = None
+                    if method.uses_features:
+                        expl = explore(family, seq.params[period:period + 1], seq.perm,
+                                       m_feat, st["feat_rng"])
+                        episodes["context_detection"] += m_feat
+                    k_before = method.num_contexts if period else 0
+                    st["context"] = method.start_period(period, expl,
+                                                        int(seq.labels[period]))
+                    tracker.log("/period", {
+                        "period": period, "context": st["context"],
+                        "true_context": int(seq.labels[period]),
+                        "new_context": method.num_contexts > k_before,
+                        "feature": None if expl is None else expl.features[0],
+                        "task_params": seq.params[period], **method.context_state()})
+                    drain_events(method, tracker, period * ipt)
+                z = st["context"]
+                env = AugmentedBatch(family,
+                                     np.repeat(seq.params[period][None], batch, axis=0),
+                                     seq.perm, rng)
+                while st["period"] == period:
+                    it = st["iteration"]
+                    ro = collect(env, lambda o: method.act(o, rng), horizon)
+                    train_return = float(ro.episode_returns.mean())
+                    if it == 0:
+                        st["initial"].append(train_return)
+                    losses = method.update(ro)
+                    episodes["policy_learning"] += batch
+                    st["env_steps"] += ro.num_steps
+                    st["iteration"] = it + 1
+                    gi = period * ipt + it + 1
+                    tracker.log("/train", {"global_iteration": gi, "period": period,
+                                           "iteration": it + 1, "context": z,
+                                           "train_return": train_return, **losses,
+                                           "wall_time_s": elapsed()})
+                    drain_events(method, tracker, gi)
+                    bar.update(1)
+                    if (it + 1) % every == 0:
+                        keys = method.select(test_expl, seq.labels)
+                        eval_rng = np.random.default_rng([cfg.seed, 4, st["n_tests"]])
+                        returns = evaluate(method, family, seq.params, seq.perm, keys,
+                                           cfg.eval.episodes, eval_rng,
+                                           cfg.eval.deterministic)
+                        st["last_returns"] = returns
+                        st["n_tests"] += 1
+                        episodes["evaluation"] += T * cfg.eval.episodes
+                        r_ave.append(float(returns.mean()))
+                        st["eval_iters"].append(gi)
+                        if it + 1 == ipt:
+                            transfer[:, period] = returns
+                        f_so_far = forgetting(transfer[:, :period]) if period else None
+                        tracker.log("/test", {"global_iteration": gi, "period": period,
+                                              "iteration": it + 1, "returns": returns,
+                                              "policy_keys": keys, "R_ave": r_ave[-1],
+                                              "R_bar_ave": r_bar_ave(r_ave),
+                                              "forgetting": f_so_far,
+                                              "wall_time_s": elapsed()})
+                        if it + 1 == ipt:
+                            log.info("period %d/%d: context %d (true %d), K=%d, R_ave %.3f",
+                                     period + 1, T, z, seq.labels[period],
+                                     method.num_contexts, r_ave[-1])
+                        if it + 1 == ipt:  # the checkpoint resumes at the next period
+                            st["period"], st["iteration"] = period + 1, 0
+                        checkpoint()
+                        tracker.flush()
+                        bar.set_postfix(period=f"{period + 1}/{T}", R_ave=f"{r_ave[-1]:.2f}",
+                                        K=method.num_contexts, refresh=False)
+                    if stop.requested:
+                        checkpoint()
+                        tracker.flush()
+                        raise Interrupted(f"interrupted by {stop.signal_name} at global "
+                                          f"iteration {gi}; checkpointed, resumable: run the "
+                                          "same command with resume=true")
 
         generalization = float("nan")
         if len(seq.unseen_params) and cfg.eval.generalization_episodes > 0:
@@ -202,15 +298,16 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
             "algo": cfg.algo.name, "head_init": cfg.head_init.name,
             "alpha": float(cfg.context.alpha), "sigma": float(cfg.context.sigma),
             "assumes": OmegaConf.to_container(cfg.method.assumes),
-            "R_bar_ave": r_bar_ave(r_ave), "R_ave": r_ave, "eval_iterations": eval_iters,
+            "R_bar_ave": r_bar_ave(r_ave), "R_ave": r_ave, "eval_iterations": st["eval_iters"],
             "transfer_matrix": transfer.tolist(), "forgetting": forgetting(transfer),
-            "initial_performance": float(np.mean(initial)), "generalization": generalization,
+            "initial_performance": float(np.mean(st["initial"])),
+            "generalization": generalization,
             "num_contexts": int(method.num_contexts),
             "context_assignments": [int(a) for a in method.assignments],
             "true_contexts": seq.labels.tolist(),
             "ari": adjusted_rand_index(seq.labels, method.assignments),
-            "episodes": episodes, "env_steps": int(env_steps), "iterations": T * ipt,
-            "wall_time_s": time.perf_counter() - t_start,
+            "episodes": episodes, "env_steps": int(st["env_steps"]), "iterations": T * ipt,
+            "wall_time_s": elapsed(), "resumed_parts": int(st["part"]),
             "git": git_info(), "versions": versions(),
             **method.summary_extra(),
         }

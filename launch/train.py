@@ -14,7 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dacorl.config import ConfigError, register_configs, validate
-from dacorl.runner import run
+from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run
 
 register_configs()
 CONF = str(Path(__file__).resolve().parent.parent / "conf")
@@ -29,7 +29,11 @@ def main(cfg: DictConfig) -> float:
         shutil.rmtree(out_dir, ignore_errors=True)  # nothing half-written stays behind
         print(f"Error: {e}", file=sys.stderr)
         sys.exit(2)
-    return run(cfg, out_dir)["R_bar_ave"]
+    try:
+        return run(cfg, out_dir)["R_bar_ave"]
+    except Interrupted as e:
+        print(f"Interrupted, resumable: {e}", file=sys.stderr)
+        sys.exit(EXIT_INTERRUPTED)
 
 
 if __name__ == "__main__":
