@@ -1,7 +1,7 @@
 """Atomic, checksummed checkpoints of a whole run's state.
 
 A checkpoint file is the SHA-256 of its payload (hex, one line) followed by the payload (a
-``torch.save`` of the state). It is written to a temporary file, fsynced and renamed over the
+``torch.save`` of the state). It is written to a temporary file and renamed over the
 previous one, which is kept as ``checkpoint.prev.pt``: a corrupt or truncated latest file falls
 back to the previous one.
 """
@@ -33,10 +33,10 @@ def save_checkpoint(out_dir: Path, state: dict) -> Path:
     digest = hashlib.sha256(payload).hexdigest().encode()
     latest, prev = Path(out_dir) / LATEST, Path(out_dir) / PREVIOUS
     tmp = latest.with_suffix(".tmp")
+    # No fsync: a killed process loses nothing the kernel already has; only a power cut
+    # could, and fsync at every test costs more than the test itself on some disks.
     with open(tmp, "wb") as f:
         f.write(digest + b"\n" + payload)
-        f.flush()
-        os.fsync(f.fileno())
     if latest.exists():
         os.replace(latest, prev)
     os.replace(tmp, latest)
