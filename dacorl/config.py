@@ -93,8 +93,8 @@ class EvalConfig:
 
 @dataclass
 class TrackingConfig:
-    rerun: bool = False  # also write run.rrd (rerun-sdk)
-    rerun_spawn: bool = False  # stream to a live rerun viewer
+    rerun: bool = True  # also write run.rrd (rerun-sdk); metrics.mcap is always written
+    rerun_spawn: bool = False  # also stream to a live rerun viewer (needs a display)
 
 
 @dataclass

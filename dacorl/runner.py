@@ -158,17 +158,8 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
         torch.set_rng_state(st.pop("torch_rng"))
     method, rng = st["method"], st["rng"]
 
-    if ckpt is None:
-        log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
-                 cfg.protocol.name, ipt, every, PAPER_PROTOCOL)
-    else:
-        log.info("resuming from the checkpoint at period %d, iteration %d (part %d)",
-                 st["period"] + 1, st["iteration"], st["part"])
-    log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
-             "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
-             cfg.seed, t.seed, T, family.obs_dim, family.act_dim)
-
-    tracker = Tracker(make_sinks(cfg, out_dir))
+    # The tracker first, so the run's first log lines reach every sink.
+    tracker = Tracker(make_sinks(cfg, out_dir, st["part"]), st.get("log_counts"))
     tracker.metadata("config", {"yaml": OmegaConf.to_yaml(cfg)})
     tracker.metadata("versions", versions())
     tracker.metadata("git", git_info())
@@ -176,10 +167,20 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
                                "labels": json.dumps(seq.labels.tolist()),
                                "unseen_params": json.dumps(seq.unseen_params.tolist()),
                                "unseen_labels": json.dumps(seq.unseen_labels.tolist())})
-    if st["part"]:
+    if ckpt is None:
+        log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
+                 cfg.protocol.name, ipt, every, PAPER_PROTOCOL)
+    else:
         tracker.metadata("resume", {"part": str(st["part"]),
                                     "global_iteration": str(st["period"] * ipt
-                                                            + st["iteration"])})
+                                                            + st["iteration"]),
+                                    "counts": json.dumps(tracker.counts)})
+        log.info("protocol=%s: resuming from the checkpoint at period %d, iteration %d "
+                 "(part %d); the paper uses %s", cfg.protocol.name, st["period"] + 1,
+                 st["iteration"], st["part"], PAPER_PROTOCOL)
+    log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
+             "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
+             cfg.seed, t.seed, T, family.obs_dim, family.act_dim)
 
     episodes = st["episodes"]
     # Test-time selection features do not depend on the policy: computed once per run
@@ -198,6 +199,7 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
         state = {k: v for k, v in st.items()}
         state["elapsed_s"] = elapsed()
         state["torch_rng"] = torch.get_rng_state()
+        state["log_counts"] = dict(tracker.counts)
         save_checkpoint(out_dir, state)
 
     r_ave, transfer = st["r_ave"], st["transfer"]

@@ -68,8 +68,11 @@ class Sink(ABC):
 
 
 class Tracker:
-    def __init__(self, sinks: list[Sink]):
+    def __init__(self, sinks: list[Sink], counts: dict[str, int] | None = None):
         self.sinks = sinks
+        # messages logged per topic, over all parts of a resumed run: a checkpoint stores
+        # them, so a reader can drop what an earlier part logged after that checkpoint
+        self.counts: dict[str, int] = dict(counts or {})
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         for s in self.sinks:
@@ -79,6 +82,7 @@ class Tracker:
         if topic not in TOPICS:
             raise KeyError(f"unknown topic {topic!r}; known: {', '.join(TOPICS)}")
         t = time.time_ns()
+        self.counts[topic] = self.counts.get(topic, 0) + 1
         for s in self.sinks:
             s.log(topic, record, t)
 
