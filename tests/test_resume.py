@@ -1,0 +1,103 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import ROOT, TRAIN
+
+from dacorl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from dacorl.tracking import read_run
+
+ARGS = ["protocol=smoke", "tasks.num_tasks=3", "protocol.iterations_per_task=20",
+        "protocol.eval_every=5", "eval.generalization_episodes=2"]
+TIMING = {"wall_time_s", "resumed_parts"}
+
+
+def start(run_dir, *extra):
+    return subprocess.Popen([sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}",
+                             *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_tests(run_dir, n, proc, timeout=120):
+    """Block until the run's checkpoint holds at least n tests."""
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        ck = run_dir / "checkpoint.pt"
+        if ck.exists():
+            try:
+                if load_checkpoint(run_dir)["n_tests"] >= n:
+                    return
+            except (CheckpointError, OSError, EOFError):
+                pass
+        if proc.poll() is not None:
+            raise AssertionError("run ended before the kill: " + proc.stderr.read()[-2000:])
+        time.sleep(0.05)
+    raise AssertionError("timed out waiting for tests")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    from conftest import train
+
+    d = tmp_path_factory.mktemp("ref") / "run"
+    train(*ARGS, f"hydra.run.dir={d}")
+    return json.loads((d / "summary.json").read_text())
+
+
+def same_apart_from_timings(a, b):
+    assert {k for k in a if a[k] != b.get(k)} <= TIMING
+    assert set(a) == set(b)
+
+
+def test_sigkill_after_the_second_test_then_resume_is_identical(tmp_path, reference, run_train):
+    d = tmp_path / "run"
+    proc = start(d)
+    wait_for_tests(d, 2, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (d / "summary.json").exists()
+    run_train(*ARGS, f"hydra.run.dir={d}", "resume=true")
+    s = json.loads((d / "summary.json").read_text())
+    same_apart_from_timings(reference, s)
+    assert s["resumed_parts"] == 1
+    topics, _ = read_run(d)  # the parts join into one history without duplicates
+    assert [r["R_ave"] for r in topics["/test"]] == reference["R_ave"]
+    assert [r["global_iteration"] for r in topics["/train"]] == list(range(1, 61))
+    assert (d / "metrics.part1.mcap").exists()
+
+
+def test_sigterm_checkpoints_and_exits_resumable(tmp_path, reference, run_train):
+    d = tmp_path / "run"
+    proc = start(d)
+    wait_for_tests(d, 1, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 75
+    assert "resumable" in err and "resume=true" in err
+    run_train(*ARGS, f"hydra.run.dir={d}", "resume=true")
+    same_apart_from_timings(reference, json.loads((d / "summary.json").read_text()))
+
+
+def test_corrupt_checkpoint_falls_back_to_the_previous_one(tmp_path):
+    save_checkpoint(tmp_path, {"n": 1})
+    save_checkpoint(tmp_path, {"n": 2})
+    assert load_checkpoint(tmp_path)["n"] == 2
+    latest = tmp_path / "checkpoint.pt"
+    data = bytearray(latest.read_bytes())
+    data[-5] ^= 0xFF  # flip one byte of the payload
+    latest.write_bytes(bytes(data))
+    assert load_checkpoint(tmp_path)["n"] == 1
+    prev = tmp_path / "checkpoint.prev.pt"
+    prev.write_bytes(prev.read_bytes()[:20])  # truncated
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(tmp_path)
+
+
+def test_no_checkpoint_means_a_fresh_start(tmp_path):
+    assert load_checkpoint(tmp_path) is None
+    os.makedirs(tmp_path / "x")
+    assert load_checkpoint(tmp_path / "x") is None
