@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 ARGS ?=
 
-.PHONY: setup train test bench lint clean
+.PHONY: setup train test test-scale bench lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -21,6 +21,17 @@ train: setup
 
 test: setup
 	$(PY) -m pytest -q $(ARGS)
+
+tables: setup
+	$(PY) -m analysis tables $(ARGS)
+
+figures: setup
+	$(PY) -m analysis figures $(ARGS)
+
+.PHONY: tables figures
+
+test-scale: setup
+	$(PY) -m pytest -q -m scale tests/test_launchers.py $(ARGS)
 
 bench: setup
 	$(PY) -m dacorl.bench $(ARGS)

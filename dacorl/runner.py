@@ -88,8 +88,11 @@ class StopFlag:
 
     @contextlib.contextmanager
     def installed(self):
-        if threading.current_thread() is not threading.main_thread():
-            yield self  # signals can only be handled on the main thread (e.g. joblib workers)
+        # Signals can only be handled on the main thread; under submitit, SIGTERM is part of
+        # its own requeue protocol (USR2 checkpoints and requeues; the job then resumes here).
+        if (threading.current_thread() is not threading.main_thread()
+                or os.environ.get("SUBMITIT_EXECUTOR")):
+            yield self
             return
         old = {s: signal.signal(s, self._handle) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
