@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from dacorl.algos.ppo import PPO
 from dacorl.algos.reinforce import Reinforce
 
-ALGOS = {"reinforce": Reinforce}
+ALGOS = {"reinforce": Reinforce, "ppo": PPO}
 
 
 def make_algo(cfg, policy):
