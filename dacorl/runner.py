@@ -23,8 +23,8 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from dacorl.checkpoint import load_checkpoint, save_checkpoint
-from dacorl.config import validate
+from dacorl.checkpoint import LATEST, PREVIOUS, load_checkpoint, save_checkpoint
+from dacorl.config import ConfigError, validate
 from dacorl.context import explore
 from dacorl.envs import AugmentedBatch, make_family
 from dacorl.evaluation import evaluate
@@ -110,6 +110,10 @@ def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
     method.events.clear()
 
 
+class RunDirInUse(ConfigError):
+    """The run directory already holds a run that must not be overwritten."""
+
+
 class Interrupted(Exception):
     """SIGTERM/SIGINT arrived: the run checkpointed and stops; ``resume=true`` continues it."""
 
@@ -128,6 +132,17 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    resume = wants_resume(cfg)
+    finished = out_dir / "summary.json"
+    if finished.exists():  # a finished result is never overwritten
+        if resume:
+            log.info("%s already holds a finished run; nothing to do", out_dir)
+            return json.loads(finished.read_text())
+        raise RunDirInUse(f"{out_dir} already holds a finished run; choose another "
+                          "hydra.run.dir (or pass resume=true to skip it)")
+    if not resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
+        raise RunDirInUse(f"{out_dir} holds an interrupted run; resume=true continues it "
+                          "(or choose another hydra.run.dir)")
 
     family = make_family(cfg.env)
     t = cfg.tasks
@@ -140,7 +155,7 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     m_feat = cfg.context.feature_episodes
     horizon = family.horizon
 
-    ckpt = load_checkpoint(out_dir) if wants_resume(cfg) else None
+    ckpt = load_checkpoint(out_dir) if resume else None
     if ckpt is None:
         torch.manual_seed(cfg.seed)
         st = {
@@ -318,6 +333,8 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
         }
         tracker.log("/summary", summary)
         write_json_atomic(out_dir / "summary.json", summary)
+        for name in (LATEST, PREVIOUS):  # the summary supersedes them; they cost disk
+            (out_dir / name).unlink(missing_ok=True)
         log.info("done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
                  summary["R_bar_ave"], summary["forgetting"], summary["num_contexts"],
                  summary["ari"], summary["wall_time_s"])

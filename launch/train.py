@@ -14,7 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dacorl.config import ConfigError, register_configs, validate
-from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run
+from dacorl.runner import EXIT_INTERRUPTED, Interrupted, RunDirInUse, run
 
 register_configs()
 CONF = str(Path(__file__).resolve().parent.parent / "conf")
@@ -34,6 +34,9 @@ def main(cfg: DictConfig) -> float:
     except Interrupted as e:
         print(f"Interrupted, resumable: {e}", file=sys.stderr)
         sys.exit(EXIT_INTERRUPTED)
+    except RunDirInUse as e:  # the directory holds someone's run: leave it as it is
+        print(f"Error: {e}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":
