@@ -1,0 +1,93 @@
+"""CDKD (IQ of Zhang et al. 2022 adapted to policy gradients, SPEC 4).
+
+Context division by sequential k-means with K fixed in advance on the task features of SPEC 2.1,
+a multi-head policy with all K heads from the first period, and DaCoRL's distillation over all
+heads. Everything but the context model is :class:`MultiHeadMethod`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dacorl.methods.multihead import MultiHeadMethod
+
+
+class SequentialKMeans:
+    """Online k-means with K centres: the first K points seed them, later points move their
+    nearest centre by ``(x - c) / count`` (a running mean of the points it received).
+
+    Shares the detector interface (``assign``, ``infer``, ``centroids``, ``counts``,
+    ``num_contexts``, ``last_posterior``) so the multi-head method treats it like any context
+    source.
+    """
+
+    def __init__(self, k: int):
+        if k < 1:
+            raise ValueError(f"method.num_contexts must be >= 1 (got {k})")
+        self.k = int(k)
+        self._c: list[np.ndarray] = []
+        self._m: list[float] = []
+        self.last_posterior = np.zeros(0)
+
+    @property
+    def centroids(self) -> np.ndarray:
+        return np.array(self._c).reshape(len(self._c), -1)
+
+    @property
+    def counts(self) -> np.ndarray:
+        return np.array(self._m, dtype=float)
+
+    @property
+    def num_contexts(self) -> int:
+        """Centres in use: min(tasks seen, K)."""
+        return len(self._c)
+
+    def assign(self, x: np.ndarray) -> int:
+        x = np.asarray(x, dtype=np.float64).ravel()
+        if len(self._c) < self.k:  # seeding: the i-th of the first K tasks founds centre i
+            self._c.append(x.copy())
+            self._m.append(1.0)
+            z = len(self._c) - 1
+        else:
+            z = self.infer(x)
+            self._m[z] += 1.0
+            self._c[z] = self._c[z] + (x - self._c[z]) / self._m[z]
+        self.last_posterior = np.eye(self.k)[z]  # hard assignment
+        return z
+
+    def infer(self, x: np.ndarray) -> int:
+        """Nearest centre (lowest index on a tie), no update."""
+        if not self._c:
+            raise RuntimeError("infer() before any assign(): no centre exists yet")
+        d = ((self.centroids - np.asarray(x, dtype=np.float64).ravel()) ** 2).sum(axis=1)
+        return int(np.argmin(d))
+
+
+def resolve_num_contexts(cfg) -> int:
+    """``method.num_contexts`` if set, else the per-env default ``method.num_contexts_per_env``."""
+    m = cfg.method
+    if m.num_contexts is not None:
+        return int(m.num_contexts)
+    table = m.num_contexts_per_env
+    if cfg.env.name not in table:
+        raise ValueError(f"method.num_contexts has no default for env {cfg.env.name!r} "
+                         f"(defaults for: {', '.join(table)}); set method.num_contexts=K")
+    return int(table[cfg.env.name])
+
+
+class CDKD(MultiHeadMethod):
+    def __init__(self, cfg, obs_dim: int, act_dim: int, k: int, rng: np.random.Generator):
+        # expandable=True only so that the head follows the context label; with K heads in
+        # place from the start no expansion ever happens.
+        super().__init__(cfg, obs_dim, act_dim, SequentialKMeans(k), expandable=True,
+                         distill=True, rng=rng)
+        for _ in range(k - 1):
+            self.policy.add_head()  # fresh random weights: K independent heads
+            self.algo.add_params(self.policy.heads[-1].parameters())
+
+    def summary_extra(self):
+        return {"cdkd": {"K": self.contexts.k, "counts": self.contexts.counts.tolist()}}
+
+
+def build_cdkd(cfg, obs_dim, act_dim, rng):
+    return CDKD(cfg, obs_dim, act_dim, resolve_num_contexts(cfg), rng)
