@@ -15,7 +15,8 @@ TOPICS: dict[str, dict] = {
             "iteration": {"type": "integer"}, "context": {"type": "integer"},
             "train_return": {"type": "number"}, "loss_rl": {"type": "number"},
             "loss_total": {"type": "number"}, "grad_norm": {"type": "number"},
-            "loss_distill": {"type": "number"}, "wall_time_s": {"type": "number"},
+            "loss_distill": {"type": "number"}, "loss_ewc": {"type": "number"},
+            "reward_diff": {"type": "number"}, "wall_time_s": {"type": "number"},
         },
     },
     "/test": {
@@ -41,6 +42,8 @@ TOPICS: dict[str, dict] = {
             "centroids": {"type": "array", "items": {"type": "array"}},
             "feature": {"type": "array", "items": {"type": "number"}},
             "task_params": {"type": "array", "items": {"type": "number"}},
+            "consolidations": {"type": "integer"},
+            "log_likelihood": {"type": "array", "items": {"type": "number"}},
         },
     },
     "/event": {

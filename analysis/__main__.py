@@ -1,0 +1,125 @@
+"""Command line: ``python -m analysis tables|figures|alphas [--runs DIR] [--out DIR]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from analysis.detection import choose_alpha, detection_results
+from analysis.load import ID_COLUMNS, load_runs
+from analysis.select import Context
+from analysis.style import ENVS, K_VALUES, NAVIGATION, TABLE3_EXPERIMENT
+
+DEFAULT_OUT = {"tables": "outputs/paper/tables", "figures": "outputs/paper/figures",
+               "alphas": "outputs/paper/tables"}
+
+
+def _context(args, out: Path, need_runs: bool = True):
+    cache = None if args.no_cache else Path(args.cache or out / ".cache")
+    runs_root = Path(args.runs)
+    rs = load_runs(runs_root, cache_dir=cache, exclude=[out]) if need_runs and \
+        runs_root.exists() else None
+    det = detection_results(list(ENVS), cache)
+    runs = rs.runs if rs is not None else load_runs_empty()
+    return rs, Context(runs=runs, defaults=det["defaults"], intervals=det["intervals"],
+                       protocol=args.protocol)
+
+
+def load_runs_empty():
+    import pandas as pd
+
+    return pd.DataFrame(columns=[*ID_COLUMNS, "partial"])
+
+
+def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
+    """Partial runs, duplicates, and the sweep commands that fill what is missing (also
+    written to <out>/missing.txt)."""
+    lines = []
+    if rs is not None and rs.duplicates:
+        lines.append(f"{len(rs.duplicates)} run(s) repeat the config of another and were "
+                     "counted once:")
+        lines += [f"  {a} (same as {b})" for a, b in rs.duplicates]
+    if not ctx.runs.empty and ctx.runs["partial"].any():
+        p = ctx.runs[ctx.runs["partial"]]
+        lines.append(f"{len(p)} partial run(s), used up to what they hold (flagged with †):")
+        lines += [f"  {r.path}: {r.status}" for r in p.itertuples()]
+        lines.append("To redo them:")
+        lines += [f"  {c}" for c in extra]
+    cmds = ctx.commands()
+    if cmds:
+        lines.append("Missing cells/panels; these sweeps fill them:")
+        lines += [f"  {c}" for c in cmds]
+    else:
+        lines.append("Nothing missing.")
+    (out / "missing.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv[:1] == ["status"]:  # python -m analysis status SWEEP_DIR
+        from analysis.status import main as status_main
+
+        if len(argv) != 2:
+            ap_s = argparse.ArgumentParser(prog="python -m analysis status")
+            ap_s.add_argument("sweep_dir")
+            ap_s.parse_args(argv[1:])
+        return status_main(argv[1])
+    ap.add_argument("command", choices=("tables", "figures", "alphas"),
+                    help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
+                         "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
+                         "sweeps (conf/experiment/table3_contexts_type*.yaml)")
+    ap.add_argument("--runs", default="outputs", help="tree of run directories (default: "
+                    "outputs)")
+    ap.add_argument("--out", default=None, help="output directory (default: "
+                    "outputs/paper/tables or outputs/paper/figures)")
+    ap.add_argument("--protocol", default=None, help="use runs of this protocol only "
+                    "(default: per table the most faithful one present: paper, quick, smoke)")
+    ap.add_argument("--cache", default=None, help="cache directory (default: <out>/.cache)")
+    ap.add_argument("--no-cache", action="store_true", help="parse everything afresh")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out or DEFAULT_OUT[args.command])
+    out.mkdir(parents=True, exist_ok=True)
+
+    if args.command == "alphas":
+        _, ctx = _context(args, out, need_runs=False)
+        for env in NAVIGATION:
+            iv = ctx.intervals.get(env, {})
+            alphas = [choose_alpha(iv, k) for k in K_VALUES]
+            ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
+            vals = ",".join(f"{a:g}" for a in alphas if a is not None)
+            print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
+        return 0
+
+    rs, ctx = _context(args, out)
+    if args.command == "tables":
+        from analysis.tables import partial_commands, write_tables
+
+        written = write_tables(ctx, out)
+        if rs is not None:
+            (out / "runs.csv").write_text(rs.runs.to_csv(index=False, float_format="%.6g"))
+        extra = partial_commands(ctx)
+    else:
+        from analysis.figures import write_figures
+        from analysis.tables import partial_commands
+
+        if rs is None:
+            from analysis.load import RunSet
+
+            rs = RunSet(Path(args.runs), [], [], ctx.runs)
+        written = write_figures(ctx, rs, out)
+        extra = partial_commands(ctx)
+    n = 0 if rs is None else len(rs.records)
+    print(f"{len(written)} files in {out} from {n} run(s) under {args.runs} "
+          f"({time.perf_counter() - t0:.1f} s)")
+    _report(rs, ctx, out, extra)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
