@@ -70,6 +70,18 @@ class MultiHeadPolicy(nn.Module):
             h = self.features(obs)
         return self.heads[head](h), self.heads[head].log_std
 
+    def heads_forward(self, h: torch.Tensor, heads: list[int]) -> tuple[torch.Tensor,
+                                                                         torch.Tensor]:
+        """Means (H, N, act) and log-stds (H, act) of several heads on trunk features h (N, d),
+        as two batched matmuls instead of H separate forwards (the distillation's hot path)."""
+        hs = [self.heads[k] for k in heads]
+        w1 = torch.stack([x.fc.weight for x in hs]).transpose(1, 2)  # (H, d, d)
+        b1 = torch.stack([x.fc.bias for x in hs]).unsqueeze(1)
+        w2 = torch.stack([x.out.weight for x in hs]).transpose(1, 2)  # (H, d, act)
+        b2 = torch.stack([x.out.bias for x in hs]).unsqueeze(1)
+        z = torch.relu(torch.baddbmm(b1, h.expand(len(hs), *h.shape), w1))
+        return torch.baddbmm(b2, z, w2), torch.stack([x.log_std for x in hs])
+
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor, head: int) -> torch.Tensor:
         mean, log_std = self.dist_params(obs, head)
         return gaussian_log_prob(mean, log_std, actions)

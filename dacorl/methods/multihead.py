@@ -83,17 +83,16 @@ class MultiHeadMethod(Method):
         n = int(m.distill_states)
         if 0 < n < len(obs):  # an unbiased subsample of E_s keeps K heads affordable
             obs = obs[torch.from_numpy(self.rng.choice(len(obs), n, replace=False))]
-        h = self.policy.features(obs)
+        heads = [k for k in range(self.policy.num_heads)
+                 if k != self.head or m.distill_current_head]
+        if not heads:
+            return obs.new_zeros(()), {"loss_distill": 0.0}
+        mean, log_std = self.policy.heads_forward(self.policy.features(obs), heads)
         with torch.no_grad():
-            ht = self.teacher.features(obs)
-        total = obs.new_zeros(())
-        for k in range(self.policy.num_heads):
-            if k == self.head and not m.distill_current_head:
-                continue
-            mean, log_std = self.policy.dist_params(obs, k, h)
-            with torch.no_grad():
-                t_mean, t_log_std = self.teacher.dist_params(obs, k, ht)
-            total = total + gaussian_kl(mean, log_std, t_mean, t_log_std).mean()
+            t_mean, t_log_std = self.teacher.heads_forward(self.teacher.features(obs), heads)
+        # KL per head and state (H, N); mean over states, sum over heads (Eqs. 12-13)
+        kl = gaussian_kl(mean, log_std.unsqueeze(1), t_mean, t_log_std.unsqueeze(1))
+        total = kl.mean(dim=1).sum()
         return m.kd_lambda * total, {"loss_distill": total.item()}
 
     # ---- testing ---------------------------------------------------------------------------
