@@ -40,7 +40,7 @@ from dacorl.threads import use_one_thread
 
 def _cfg(method: str):
     return OmegaConf.create({
-        "method": {"name": method, "kd_lambda": 1.0, "distill_current_head": True,
+        "method": {"name": method, "kd_lambda": 1.0, "distill_current_head": False,
                    "distill_states": 256},
         "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
         "head_init": {"name": "nearest_head"},

@@ -22,5 +22,5 @@ num_contexts_per_env:
   halfcheetah: 4
   ant: 4
 kd_lambda: 1.0                # as DaCoRL
-distill_current_head: true
+distill_current_head: false # see README "Choices": with true, a new context's head cannot leave its copied teacher
 distill_states: 256

@@ -7,5 +7,5 @@ assumes:
   task_labels: true
   num_contexts: false
 kd_lambda: 1.0
-distill_current_head: true
+distill_current_head: false # see README "Choices": with true, a new context's head cannot leave its copied teacher
 distill_states: 256

@@ -22,7 +22,7 @@ class MethodConfig:
 @dataclass
 class DistillMethodConfig(MethodConfig):
     kd_lambda: float = 1.0
-    distill_current_head: bool = True
+    distill_current_head: bool = False
     distill_states: int = 256
 
 
