@@ -17,11 +17,15 @@ def evaluate(method: Method, family: TaskFamily, params: np.ndarray, perm: np.nd
     Task i is run with the policy ``keys[i]`` chosen by ``method.select``.
     """
     n = len(params)
-    env = AugmentedBatch(family, np.repeat(params, episodes, axis=0), perm, rng)
-    rows = np.repeat(np.asarray(keys), episodes)
+    keys = np.asarray(keys)
+    order = np.argsort(keys, kind="stable")  # rows grouped by policy: one slice per policy
+    env = AugmentedBatch(family, np.repeat(params[order], episodes, axis=0), perm, rng)
+    rows = np.repeat(keys[order], episodes)
 
     def act(obs):
         return method.act_selected(obs, rows, rng, deterministic)
 
     ro = collect(env, act, family.horizon, record=False)
-    return ro.episode_returns.reshape(n, episodes).mean(axis=1)
+    out = np.empty(n)
+    out[order] = ro.episode_returns.reshape(n, episodes).mean(axis=1)
+    return out

@@ -112,8 +112,12 @@ class MultiHeadPolicy(nn.Module):
             groups = [(int(heads), slice(None))]
             mean = None
         else:
+            # runs of equal heads as slices: no masks, no copies when rows come sorted by
+            # head (evaluation sorts its tasks so), still correct in any order
             heads = np.asarray(heads)
-            groups = [(int(k), heads == k) for k in np.unique(heads)]
+            cuts = [0, *(np.flatnonzero(heads[1:] != heads[:-1]) + 1), len(heads)]
+            groups = [(int(heads[a]), slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:],
+                                                                   strict=True)]
             mean = np.empty((len(obs), self.act_dim), dtype=np.float32)
             std = np.empty((len(obs), self.act_dim), dtype=np.float32)
         for k, rows in groups:
