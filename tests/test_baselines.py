@@ -69,6 +69,15 @@ def test_sequential_kmeans_on_a_hand_made_stream():
 
 
 # ---- LLIRL -----------------------------------------------------------------------------------
+@pytest.fixture
+def one_thread():
+    """One torch thread, as the runner uses (dacorl.threads): several times faster here."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _synthetic_task(c: int, rng: np.random.Generator, n: int = 600):
     """Windows of a task of cluster c: targets are one of three clearly different functions."""
     x = rng.uniform(-1, 1, size=(n, 8)).astype(np.float32)
@@ -78,19 +87,20 @@ def _synthetic_task(c: int, rng: np.random.Generator, n: int = 600):
     return x, y.astype(np.float32)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known limitation, see the report: with the shared initial model trained only on tasks seen "
-    "so far, it equals cluster 0's model while K=1, and one posterior-scaled epoch at lr 1e-3 "
-    "does not break that tie; LLIRL's look-ahead pre-training is what separates them"))
-def test_llirl_em_crp_recovers_synthetic_clusters():
+def test_llirl_em_crp_recovers_synthetic_clusters(one_thread):
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     labels = [0, 1, 2, 0, 1, 2, 2, 0, 1, 0, 2, 1, 0, 1, 2]
     lib = ModelLibrary(8, 2, hidden=200, sigma=0.25, concentration=1.0, lr=1e-3, batch=32,
                        rng=np.random.default_rng(1))
     z = [lib.assign(*_synthetic_task(c, rng))[0] for c in labels]
+    # the shared initial model learns only the tasks seen so far (no look-ahead): while K=1
+    # it models cluster 0's tasks alone, and the fitted held-out likelihood must still open
+    # cluster 1 at task 1
+    assert z[:3] == [0, 1, 2]
     assert lib.num_clusters == 3
     assert adjusted_rand_index(labels, z) == pytest.approx(1.0)
+    assert lib.counts == [labels.count(c) for c in range(3)]
     # test-time inference agrees with the training labels on fresh tasks of each cluster
     for c in range(3):
         x, y = _synthetic_task(c, rng)
@@ -103,7 +113,7 @@ def _nav_windows(family, params, perm, seed, target):
 
 
 @pytest.mark.parametrize("nav_type,target", [(1, "reward"), (2, "next_state")])
-def test_llirl_model_likelihood_higher_on_its_own_task(nav_type, target):
+def test_llirl_model_likelihood_higher_on_its_own_task(nav_type, target, one_thread):
     torch.manual_seed(0)
     fam = NavigationFamily(nav_type)
     seq = build_task_sequence(fam, seed=0, num_tasks=50, cluster_sizes=[12, 12, 12, 14],

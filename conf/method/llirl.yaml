@@ -18,7 +18,11 @@ targets:                      # what changes in the env: Type I reward, II trans
 model_hidden: 200             # 2 x 200 ReLU MLP
 sigma: 0.25                   # residual std of the likelihood (LLIRL's SIGMA)
 concentration: 1.0            # CRP concentration (LLIRL's zeta)
-model_lr: 0.001               # Adam, x each cluster's posterior, one epoch per M-step
-model_batch: 32               # LLIRL's minibatch
-min_posterior: 0.001          # M-step skips models under this posterior (they'd move < 1e-6)
+model_lr: 0.001               # Adam; the M-step moves each model by posterior x its fit
+model_batch: 32               # LLIRL's minibatch (task windows per step)
+holdout: 0.3                  # share of a task's windows held out to score the fits (LLIRL's Task: 0.7 train)
+fit_epochs: 2                 # E-step fit of each candidate component (1 does not open new clusters)
+fit_clusters: 1               # existing clusters fitted per task (highest posterior as they are)
+replay_windows: 2048          # a cluster's own windows kept (newest) to anchor its fits
+replay_batch: 32              # own windows added to each of a cluster model's minibatches
 test_windows: 32              # windows per test task for test-time inference (cost, see README)

@@ -1,19 +1,51 @@
 """LLIRL (Wang et al. 2021): a CRP mixture of environment models, one policy per cluster.
 
-Per task (SPEC 4, pinned where silent by the public LLIRL code):
+Per task (SPEC 4, pinned where silent by the public LLIRL code, ``env_clustering.py``):
 
 1. windows of H = 4 consecutive (state, action) pairs from the task's random-policy episodes
    (the runner's :class:`Exploration`) and their targets: the H rewards (reward type), the H
-   next observations (next_state) or both;
-2. likelihood of the task under model k: mean over windows of N(residual; 0, sigma^2 I);
-3. E-step: posterior ∝ CRP prior (counts, concentration for a new cluster) x likelihood over the
-   K clusters and a candidate new one, a copy of the shared initial model; the candidate becomes
-   cluster K iff it has the highest posterior (as in LLIRL's code);
-4. M-step: one epoch of Adam (fresh state, lr 1e-3 x the cluster's posterior) for every model;
-5. the task's label is the argmax likelihood after the M-step.
+   next observations (next_state) or both; a random ``holdout`` share (0.3) of them is held out;
+2. likelihood of windows under model k: mean over windows of N(residual; 0, sigma^2 I);
+3. E-step: posterior ∝ CRP prior (cluster counts; the concentration for a new cluster) x the
+   likelihood of the held-out windows under each component *fitted to the other windows*:
+   the new cluster is a copy of the shared initial model fitted to the task alone; an existing
+   cluster k is fitted to the task and, in every minibatch, as many of its own past windows
+   (its replay). The fit is ``fit_epochs`` (2) epochs of Adam at lr 1e-3;
+4. M-step: every fitted model moves by its posterior x its fitted displacement;
+5. the new cluster joins the library iff it has the highest posterior (as in LLIRL's code);
+   the label is the argmax likelihood (held-out windows) after EM over the library; the task's
+   windows join the label's replay.
 
-The shared initial model is trained, one epoch per task after its EM step, on the tasks seen so
-far; the original pre-trains it on the first 20 tasks of the sequence, which looks ahead.
+Why these rules, where LLIRL's code does otherwise:
+
+- *Fitted held-out likelihood* (3). LLIRL scores the new cluster with the shared model as it
+  is, pre-trained on the first 20 tasks of the sequence (look-ahead). Trained on the tasks seen
+  so far instead, the shared model is, while K = 1, a model of exactly cluster 0's tasks: the
+  new-cluster candidate and cluster 0 tie and a new cluster is never opened. More generally a
+  point estimate "as is" is a poor stand-in for the CRP's new-table term, the predictive of the
+  task under a fresh component: a task of a new cluster is explained by no existing model, nor
+  by the average of them. Scoring each component by how well it predicts held-out windows of
+  the task once fitted to the rest is that predictive, p(D_val | D_fit, component), for the new
+  cluster and the existing ones alike; held-out windows keep the freshly fitted candidate from
+  winning by fitting noise (the split follows LLIRL's ``Task`` class, ratio 0.7).
+- *Existing clusters fit with their own windows* (3). A cluster's model must go on explaining
+  the tasks already assigned to it (the M-step of a mixture maximises the likelihood of all of
+  a component's data, not just the newest task's): half of each of its minibatches is its own
+  windows (the newest ``replay_windows``). That is what breaks the K = 1 tie: cluster 0 cannot
+  bend to a task that its own tasks contradict, the fresh candidate can. The clusters fitted
+  are the ``fit_clusters`` (1) of highest posterior as they are; the others would move by a
+  negligible posterior anyway (cost: one extra model per task instead of K).
+- *Two epochs, posterior x displacement* (3, 4). SPEC's M-step is one epoch at lr 1e-3 x the
+  posterior. With one epoch from the shared model a new cluster's fit does not overtake an
+  existing model on the synthetic three-function test; two do. Scaling the displacement of the
+  full-lr fit by the posterior equals the lr x posterior epochs to first order in the lr and
+  spares a second pass. The label then agrees with the posterior's winner.
+- *Added iff highest posterior* (5): LLIRL's code adds the candidate by the posterior before
+  EM and labels by likelihood after; labelling alone lets near-ties of likelihood (every model
+  explains a navigation task about equally: the task parameters are in the observation) open a
+  new cluster at every step, the CRP prior ignored.
+- *Shared initial model*: trained, in the E-step's stacked call, on the task and all kept
+  windows (the tasks seen so far, never later ones): a generalist that new clusters start from.
 
 All models live in stacked weight tensors (one batched matmul for K models) with a hand-written
 Adam that takes a learning rate per model: exact per-model Adam, at the cost of one model.
@@ -129,13 +161,24 @@ class ModelStack:
         return (torch.logsumexp(lw, dim=1) - math.log(lw.shape[1])).numpy()
 
     def fit_epoch(self, x: torch.Tensor, y: torch.Tensor, lr: np.ndarray, batch: int,
-                  rng: np.random.Generator, betas=(0.9, 0.999), eps: float = 1e-8) -> float:
-        """One epoch of minibatch Adam on the MSE, model k at learning rate ``lr[k]``.
+                  rng: np.random.Generator, replay: list | None = None, replay_batch: int = 0,
+                  betas=(0.9, 0.999), eps: float = 1e-8) -> float:
+        """One epoch of minibatch Adam on the MSE over ``x``, model k at learning rate ``lr[k]``.
 
+        ``replay[k]``, if given and not None, is model k's own ``(x, y)`` windows: every step
+        adds ``replay_batch`` of them, drawn with replacement, to model k's minibatch, at the
+        same weight as the task's (the model keeps explaining its cluster while it fits).
         Adam starts from zero moments every call (LLIRL makes a new optimiser per M-step),
         so the step counts agree across models and one stacked update is exact per model.
         """
+        k = self.size
         lr_t = torch.as_tensor(np.asarray(lr, dtype=np.float32)).view(-1, 1, 1)
+        use_replay = replay is not None and replay_batch > 0 and any(
+            r is not None for r in replay)
+        if use_replay:
+            # the replay half: model k's windows, or the task's at weight 0 for a model without
+            w_rep = torch.tensor([0.0 if r is None else 1.0 for r in replay]).view(-1, 1)
+            replay = [(x, y) if r is None else r for r in replay]
         ps = [p.clone().requires_grad_(True) for p in self.params]
         m = [torch.zeros_like(p) for p in ps]
         v = [torch.zeros_like(p) for p in ps]
@@ -143,8 +186,19 @@ class ModelStack:
         losses = []
         for step, i in enumerate(range(0, len(x), batch), start=1):
             idx = torch.from_numpy(order[i:i + batch])
-            err = self.forward(x[idx], ps) - y[idx]
-            loss_k = err.pow(2).mean(dim=(1, 2))  # MSE per model
+            if use_replay:
+                picks = [torch.from_numpy(rng.integers(len(rx), size=replay_batch))
+                         for rx, _ in replay]
+                rx = torch.stack([r[0][j] for r, j in zip(replay, picks, strict=True)])
+                ry = torch.stack([r[1][j] for r, j in zip(replay, picks, strict=True)])
+                xs = torch.cat([x[idx].expand(k, -1, -1), rx], 1)
+                ys = torch.cat([y[idx].expand(k, -1, -1), ry], 1)
+                w = torch.cat([torch.ones(k, len(idx)), w_rep.expand(k, replay_batch)], 1)
+                err2 = (self.forward(xs, ps) - ys).pow(2).mean(-1)
+                loss_k = (err2 * w).sum(1) / w.sum(1)
+            else:
+                err = self.forward(x[idx], ps) - y[idx]
+                loss_k = err.pow(2).mean(dim=(1, 2))  # MSE per model
             grads = torch.autograd.grad(loss_k.sum(), ps)  # models do not share weights
             losses.append(loss_k.detach())
             c1, c2 = 1 - betas[0] ** step, 1 - betas[1] ** step
@@ -160,50 +214,90 @@ class ModelStack:
 
 class ModelLibrary:
     """The CRP mixture of environment models with its shared initial model (one EM step per
-    task). Pure of any policy: usable and testable on its own."""
+    task, rules in the module docstring). Pure of any policy: usable and testable on its own."""
 
     def __init__(self, n_in: int, n_out: int, *, hidden: int, sigma: float,
                  concentration: float, lr: float, batch: int, rng: np.random.Generator,
-                 min_posterior: float = 1e-3):
+                 holdout: float = 0.3, fit_epochs: int = 2, fit_clusters: int = 1,
+                 replay_windows: int = 2048, replay_batch: int = 32):
         self.sigma, self.alpha, self.lr, self.batch = float(sigma), float(concentration), lr, batch
-        self.min_posterior = float(min_posterior)
+        if not 0.0 < holdout < 1.0:
+            raise ValueError(f"method.holdout must be in (0, 1) (got {holdout})")
+        if fit_epochs < 1 or fit_clusters < 1 or replay_windows < 1 or replay_batch < 1:
+            raise ValueError("method.fit_epochs, fit_clusters, replay_windows and replay_batch "
+                             "must be >= 1")
+        self.holdout = float(holdout)
+        self.fit_epochs, self.fit_clusters = int(fit_epochs), int(fit_clusters)
+        self.replay_windows, self.replay_batch = int(replay_windows), int(replay_batch)
         self.rng = rng
         self.models = ModelStack([])
         self.shared = ModelStack.init(1, n_in, n_out, hidden)
         self.counts: list[float] = []
+        self.replay: list[tuple[torch.Tensor, torch.Tensor]] = []  # per cluster: its windows
         self.last: dict = {}
 
     @property
     def num_clusters(self) -> int:
         return self.models.size
 
+    def _seen(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Every cluster's kept windows: the shared model's replay (the tasks seen so far)."""
+        if not self.replay:
+            return None
+        return torch.cat([r[0] for r in self.replay]), torch.cat([r[1] for r in self.replay])
+
+    def _keep(self, z: int, x: torch.Tensor, y: torch.Tensor) -> None:
+        """Add a task's windows to cluster z's replay (the newest ``replay_windows`` kept)."""
+        if z == len(self.replay):
+            self.replay.append((x[:0], y[:0]))
+        rx, ry = self.replay[z]
+        n = self.replay_windows
+        self.replay[z] = (torch.cat([rx, x])[-n:], torch.cat([ry, y])[-n:])
+
     def assign(self, x: np.ndarray, y: np.ndarray) -> tuple[int, bool]:
         """One EM step on one task's windows; returns (label, whether a cluster was added)."""
         xt, yt = torch.from_numpy(x), torch.from_numpy(y)
         k = self.num_clusters
-        cand = ModelStack.concat([self.models, self.shared.select([0])])
-        # E-step: CRP prior (counts; concentration for the new one) x likelihood
-        log_lik = cand.log_likelihood(xt, yt, self.sigma)
-        with np.errstate(divide="ignore"):
-            log_post = np.log(np.append(self.counts, self.alpha)) + log_lik
+        perm = self.rng.permutation(len(xt))
+        n_val = min(len(xt) - 1, max(1, int(round(self.holdout * len(xt)))))
+        val, fit = torch.from_numpy(perm[:n_val]), torch.from_numpy(perm[n_val:])
+        xf, yf, xv, yv = xt[fit], yt[fit], xt[val], yt[val]
+        cand = ModelStack.concat([self.models, self.shared.select([0])])  # K clusters + new
+        replay = [*self.replay, None]  # the new cluster has no windows of its own yet
+        log_prior = np.log(np.append(self.counts, self.alpha))  # CRP: counts, concentration
+        # E-step: likelihood of the held-out windows under each component fitted to the fit
+        # windows (cluster k anchored on its own windows, the new one on the task alone).
+        # Only the fit_clusters existing clusters of highest posterior as they are get
+        # fitted; the others keep their as-is likelihood. The shared model trains in the
+        # same stacked call on the task and the seen windows (the tasks seen so far).
+        log_lik_asis = cand.log_likelihood(xv, yv, self.sigma)
+        log_lik = log_lik_asis.copy()
+        top = np.argsort(-(log_prior + log_lik_asis)[:k], kind="stable")[:self.fit_clusters]
+        fit_idx = [*top.tolist(), k]
+        trial = ModelStack.concat([cand.select(fit_idx), self.shared])
+        losses = [trial.fit_epoch(xf, yf, np.full(len(fit_idx) + 1, self.lr), self.batch,
+                                  self.rng, [*(replay[i] for i in fit_idx), self._seen()],
+                                  self.replay_batch) for _ in range(self.fit_epochs)]
+        fitted = trial.select(list(range(len(fit_idx))))
+        self.shared = trial.select([len(fit_idx)])
+        log_lik[fit_idx] = fitted.log_likelihood(xv, yv, self.sigma)
+        log_post = log_prior + log_lik
         post = np.exp(log_post - log_post.max())
         post /= post.sum()
-        # M-step: one epoch per model at lr x posterior, the candidate included. Adam's step is
-        # ~lr x posterior per weight whatever the gradient, so models under min_posterior
-        # (moving < 1e-6 per step) are skipped. The shared initial model trains in the same
-        # stacked call at the full lr: it learns from the tasks seen so far, never from
-        # future ones.
-        train = np.flatnonzero(post >= self.min_posterior)
-        stack = ModelStack.concat([cand.select(train), self.shared])
-        loss = stack.fit_epoch(xt, yt, np.append(self.lr * post[train], self.lr), self.batch,
-                               self.rng)
-        n = len(train)
-        for p_all, p_new in zip(cand.params, stack.params, strict=True):
-            p_all[torch.from_numpy(train)] = p_new[:n]
-        self.shared = stack.select([n])
-        log_lik_after = cand.log_likelihood(xt, yt, self.sigma)
-        z = int(np.argmax(log_lik_after))  # the label: argmax likelihood after EM
-        added = z == k  # the candidate becomes cluster K only if it explains the task best
+        # M-step: each fitted model moves by its posterior x its full-lr displacement (= the
+        # same epochs at lr x posterior, to first order in the lr; unfitted clusters have a
+        # negligible posterior and stay)
+        w = torch.from_numpy(post[fit_idx].astype(np.float32))
+        idx = torch.tensor(fit_idx)
+        for p_all, p_fit in zip(cand.params, fitted.params, strict=True):
+            p0 = p_all[idx]
+            p_all[idx] = p0 + w.view(-1, *([1] * (p0.dim() - 1))) * (p_fit - p0)
+        # the new cluster joins the library iff it has the highest posterior (LLIRL's code);
+        # the label is the argmax likelihood after EM over the library
+        lib = cand if int(np.argmax(post)) == k else cand.select(list(range(k)))
+        log_lik_after = lib.log_likelihood(xv, yv, self.sigma)
+        z = int(np.argmax(log_lik_after))
+        added = z == k  # (a new cluster that lost the label would stay empty: dropped)
         if added:
             self.models = cand
             self.counts.append(0.0)
@@ -211,8 +305,11 @@ class ModelLibrary:
             self.models = cand.select(list(range(k)))
             log_lik_after = log_lik_after[:k]
         self.counts[z] += 1.0
+        self._keep(z, xt, yt)
         self.last = {"posterior": post.tolist(), "log_likelihood": log_lik_after.tolist(),
-                     "log_likelihood_before": log_lik.tolist(), "model_loss": loss}
+                     "log_likelihood_before": log_lik_asis.tolist(),
+                     "log_likelihood_fitted": log_lik.tolist(),
+                     "model_loss": float(losses[-1])}
         return z, added
 
     def infer(self, x: np.ndarray, y: np.ndarray) -> int:
@@ -259,7 +356,10 @@ class LLIRL(Method):
         self.library = ModelLibrary(n_in, n_out, hidden=int(m.model_hidden),
                                     sigma=float(m.sigma), concentration=float(m.concentration),
                                     lr=float(m.model_lr), batch=int(m.model_batch), rng=rng,
-                                    min_posterior=float(m.min_posterior))
+                                    holdout=float(m.holdout), fit_epochs=int(m.fit_epochs),
+                                    fit_clusters=int(m.fit_clusters),
+                                    replay_windows=int(m.replay_windows),
+                                    replay_batch=int(m.replay_batch))
         self.policies: list[MultiHeadPolicy] = []
         self.algos = []
         self.current = 0

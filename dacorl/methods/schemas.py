@@ -57,9 +57,13 @@ class LLIRLConfig(MethodConfig):
     model_hidden: int = 200
     sigma: float = 0.25  # std of the Gaussian residual likelihood
     concentration: float = 1.0  # CRP concentration
-    model_lr: float = 1e-3  # Adam, scaled by each cluster's posterior in the M-step
+    model_lr: float = 1e-3  # Adam; the M-step moves each model by posterior x its fit
     model_batch: int = 32
-    min_posterior: float = 1e-3  # M-step skips models below this posterior (they'd not move)
+    holdout: float = 0.3  # share of a task's windows held out to score the fitted components
+    fit_epochs: int = 2  # epochs of the E-step fit of each candidate component
+    fit_clusters: int = 1  # existing clusters fitted per task (highest posterior as they are)
+    replay_windows: int = 2048  # a cluster's own windows kept (the newest) to anchor its fits
+    replay_batch: int = 32  # own windows added to each of a cluster model's minibatches
     test_windows: int = 32  # windows per test task for test-time cluster inference
 
 
