@@ -151,22 +151,57 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     return out
 
 
+LOCOMOTION = ("hopper", "halfcheetah", "ant")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m dacorl.bench", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--envs", nargs="+", default=["navigation_type1"])
+    ap.add_argument("--envs", nargs="+", default=["navigation_type1"],
+                    help="navigation_type1/2/3 and/or hopper halfcheetah ant")
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--logging", action="store_true",
+                    help="also the cost of both sinks for a quick run's records")
+    ap.add_argument("--quick-wall-s", type=float, default=None,
+                    help="a measured protocol=quick run time to relate the logging cost to")
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = ap.parse_args(argv)
+    bad = [e for e in args.envs if not e.startswith("navigation_type") and e not in LOCOMOTION]
+    if bad:
+        ap.error(f"--envs: unknown {bad}; allowed: navigation_type1/2/3, {', '.join(LOCOMOTION)}")
     results = [bench_navigation(e, args.repeats) for e in args.envs if e.startswith("navig")]
+    loco = []
+    if any(e in LOCOMOTION for e in args.envs):
+        from dacorl.bench_locomotion import bench_locomotion
+
+        loco = [bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs
+                if e in LOCOMOTION]
+    logging_cost = None
+    if args.logging:
+        from dacorl.tracking.bench import bench_logging
+
+        logging_cost = bench_logging(args.quick_wall_s)
     if args.json:
-        print(json.dumps(results, indent=2))
+        print(json.dumps({"navigation": results, "locomotion": loco, "logging": logging_cost},
+                         indent=2))
         return
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
         for k, v in r["median_ms"].items():
             ratio = "" if k == "floor" else f"  {r['ratio_to_floor'][k]:.2f}x floor"
             print(f"  {k:10s} {v:8.2f}{ratio}")
+    for r in loco:
+        print(f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
+              f"unavoidable parts (physics {r['physics_ms']:.1f} + policy {r['policy_ms']:.1f} "
+              f"+ PPO update {r['update_ms']:.1f} ms); {r['steps_per_iteration']:.0f} steps; "
+              f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
+              f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
+              f"{r['sync_vector_env_us_per_step']:.0f}")
+    if logging_cost:
+        c = logging_cost
+        print(f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
+              f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
+              f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})")
 
 
 if __name__ == "__main__":
