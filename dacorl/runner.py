@@ -38,6 +38,14 @@ from dacorl.tracking import Tracker, make_sinks
 log = logging.getLogger("dacorl")
 
 PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
+# Measured single-core run times (README "Cost of the full reproduction"), said before a long
+# run starts so nobody is surprised by a many-hour Ant run.
+EXPECTED_TIME = {
+    ("hopper", "paper"): "0.8-2.2 h", ("halfcheetah", "paper"): "about 1.5 h",
+    ("ant", "paper"): "3.3-5.1 h", ("hopper", "quick"): "about 27 min",
+    ("halfcheetah", "quick"): "about 26 min", ("ant", "quick"): "about 53 min",
+    ("navigation", "paper"): "17-19 min", ("navigation", "quick"): "about 2.5 min",
+}
 PACKAGES = ("torch", "numpy", "hydra-core", "omegaconf", "gymnasium", "mujoco", "mcap",
             "rerun-sdk")
 
@@ -199,6 +207,10 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
              "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
              cfg.seed, t.seed, T, family.obs_dim, family.act_dim)
+    key = "navigation" if cfg.env.family == "navigation" else cfg.env.name
+    expected = EXPECTED_TIME.get((key, cfg.protocol.name))
+    if expected and T == 50:
+        log.info("expected time of this run on one core here (DaCoRL): %s", expected)
 
     episodes = st["episodes"]
     # Test-time selection features do not depend on the policy: computed once per run
