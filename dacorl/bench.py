@@ -7,7 +7,8 @@ For each env it times, interleaved round-robin so machine noise hits all alike (
 
 - ``floor``: the network math of one REINFORCE iteration done lean, nothing else: 100 batched
   policy forwards + Gaussian noise at batch 16, then one torch update (forward, backward, SGD)
-  over the 1,600 states;
+  over the 1,600 states; ``floor_k2`` / ``floor_k5`` add the distillation's network math
+  (student and teacher forwards over 256 states for 2 / 5 heads, the student's backward);
 - ``naive``, ``dacorl_k1``, ``dacorl_k5``: one whole training iteration as the runner does it
   (batched env rollout with recording, return-to-go, update; DaCoRL with distillation over
   1 or 5 heads);
@@ -18,6 +19,7 @@ For each env it times, interleaved round-robin so machine noise hits all alike (
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import statistics
 import time
@@ -32,7 +34,7 @@ from dacorl.context import CRPContextDetector, SingleContext
 from dacorl.envs import AugmentedBatch
 from dacorl.envs.navigation import NavigationFamily
 from dacorl.methods.multihead import MultiHeadMethod
-from dacorl.policy import MultiHeadPolicy, gaussian_log_prob
+from dacorl.policy import MultiHeadPolicy, gaussian_kl, gaussian_log_prob
 from dacorl.rollout import collect
 from dacorl.tasks import build_task_sequence
 from dacorl.threads import use_one_thread
@@ -47,7 +49,8 @@ def _cfg(method: str):
     })
 
 
-def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng) -> None:
+def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng,
+                     teacher: MultiHeadPolicy | None = None) -> None:
     obs = rng.normal(size=(16, obs_dim)).astype(np.float32)
     states, acts = np.empty((100, 16, obs_dim), np.float32), np.empty((100, 16, 2), np.float32)
     for t in range(100):
@@ -57,6 +60,17 @@ def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng) -> None:
     a = torch.from_numpy(acts.reshape(-1, 2))
     g = torch.from_numpy(rng.normal(size=1600).astype(np.float32))
     loss = -(policy.log_prob(s, a, 0) * g).mean()
+    if teacher is not None:  # the distillation's own network math, written plainly
+        sub = s[:256]
+        h = torch.relu(policy.trunk(sub))
+        with torch.no_grad():
+            ht = torch.relu(teacher.trunk(sub))
+        for k in range(policy.num_heads):
+            mean = policy.heads[k](h)
+            with torch.no_grad():
+                t_mean = teacher.heads[k](ht)
+            loss = loss + gaussian_kl(mean, policy.heads[k].log_std, t_mean,
+                                      teacher.heads[k].log_std).mean()
     opt.zero_grad()
     loss.backward()
     torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
@@ -119,6 +133,11 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     env = AugmentedBatch(family, np.repeat(seq.params[:1], 16, axis=0), seq.perm, rng)
     floor_policy = MultiHeadPolicy(family.obs_dim, 2)
     floor_opt = torch.optim.SGD(floor_policy.parameters(), lr=0.02)
+    floors_k = {}
+    for k in (2, 5):  # floors that include the distillation math over k heads
+        p = MultiHeadPolicy(family.obs_dim, 2, num_heads=k)
+        floors_k[k] = (p, torch.optim.SGD(p.parameters(), lr=0.02),
+                       copy.deepcopy(p).requires_grad_(False))
     gym_policy = MultiHeadPolicy(family.obs_dim, 2)
     gym_opt = torch.optim.SGD(gym_policy.parameters(), lr=0.02)
     methods = {"naive": _method("naive", family, 1, rng),
@@ -132,6 +151,10 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
         return f
 
     jobs = {"floor": lambda: _floor_iteration(floor_policy, floor_opt, family.obs_dim, rng),
+            "floor_k2": lambda: _floor_iteration(*floors_k[2][:2], family.obs_dim, rng,
+                                                 floors_k[2][2]),
+            "floor_k5": lambda: _floor_iteration(*floors_k[5][:2], family.obs_dim, rng,
+                                                 floors_k[5][2]),
             **{k: runner_iteration(m) for k, m in methods.items()},
             "gym_loop": lambda: _gym_loop(gym_policy, gym_opt, nav_type, seq.params[0], rng)}
     times: dict[str, list[float]] = {k: [] for k in jobs}
@@ -147,6 +170,9 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     med = {k: statistics.median(v) for k, v in times.items()}
     out = {"env": env_name, "repeats": repeats, "median_ms": med}
     out["ratio_to_floor"] = {k: med[k] / med["floor"] for k in med if k != "floor"}
+    # DaCoRL against the floor that includes the same distillation math
+    out["ratio_to_own_floor"] = {"dacorl_k1": med["dacorl_k1"] / med["floor_k2"],
+                                 "dacorl_k5": med["dacorl_k5"] / med["floor_k5"]}
     # dacorl_k1 has heads 0 and 1 (a period after the first); "k1" names one distilled head
     return out
 
@@ -189,6 +215,9 @@ def main(argv=None) -> None:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
         for k, v in r["median_ms"].items():
             ratio = "" if k == "floor" else f"  {r['ratio_to_floor'][k]:.2f}x floor"
+            if k in r["ratio_to_own_floor"]:
+                own = "floor_k2" if k == "dacorl_k1" else "floor_k5"
+                ratio += f", {r['ratio_to_own_floor'][k]:.2f}x {own}"
             print(f"  {k:10s} {v:8.2f}{ratio}")
     for r in loco:
         print(f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
