@@ -42,8 +42,8 @@ PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
 # run starts so nobody is surprised by a many-hour Ant run.
 EXPECTED_TIME = {
     ("hopper", "paper"): "0.8-2.2 h", ("halfcheetah", "paper"): "about 1.5 h",
-    ("ant", "paper"): "3.3-5.1 h", ("hopper", "quick"): "about 27 min",
-    ("halfcheetah", "quick"): "about 26 min", ("ant", "quick"): "about 53 min",
+    ("ant", "paper"): "3.3-5.1 h", ("hopper", "quick"): "about 35 min",
+    ("halfcheetah", "quick"): "about 33 min", ("ant", "quick"): "about 53 min",
     ("navigation", "paper"): "17-19 min", ("navigation", "quick"): "about 2.5 min",
 }
 PACKAGES = ("torch", "numpy", "hydra-core", "omegaconf", "gymnasium", "mujoco", "mcap",
