@@ -173,7 +173,7 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
                                   np.random.default_rng([cfg.seed, 1])),
             "period": 0, "iteration": 0, "context": 0, "part": 0, "elapsed_s": 0.0,
             "r_ave": [], "eval_iters": [], "initial": [], "n_tests": 0,
-            "transfer": np.full((T, T), np.nan), "last_returns": None,
+            "transfer": np.full((T, T), np.nan),
             "episodes": {"context_detection": 0, "policy_learning": 0, "evaluation": 0,
                          "test_selection": 0},
             "env_steps": 0,
@@ -284,7 +284,6 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
                         returns = evaluate(method, family, seq.params, seq.perm, keys,
                                            cfg.eval.episodes, eval_rng,
                                            cfg.eval.deterministic)
-                        st["last_returns"] = returns
                         st["n_tests"] += 1
                         episodes["evaluation"] += T * cfg.eval.episodes
                         r_ave.append(float(returns.mean()))

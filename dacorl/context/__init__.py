@@ -1,8 +1,7 @@
 """Context inference: the CRP detector, label-given context models and task exploration."""
 
 from dacorl.context.crp import CRPContextDetector
-from dacorl.context.features import Exploration, explore, random_policy_features
+from dacorl.context.features import Exploration, explore
 from dacorl.context.labels import OracleContexts, SingleContext
 
-__all__ = ["CRPContextDetector", "Exploration", "OracleContexts", "SingleContext", "explore",
-           "random_policy_features"]
+__all__ = ["CRPContextDetector", "Exploration", "OracleContexts", "SingleContext", "explore"]

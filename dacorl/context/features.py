@@ -52,8 +52,3 @@ def explore(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: 
     counts = counts.reshape(n, episodes).sum(axis=1)
     return Exploration(sums / counts[:, None], ro, episodes)
 
-
-def random_policy_features(family: TaskFamily, params: np.ndarray, perm: np.ndarray,
-                           episodes: int, rng: np.random.Generator) -> np.ndarray:
-    """The features alone (N, obs_dim)."""
-    return explore(family, params, perm, episodes, rng).features
