@@ -30,8 +30,20 @@ figures: setup
 
 .PHONY: tables figures
 
-test-scale: setup
-	$(PY) -m pytest -q -m scale tests/test_launchers.py $(ARGS)
+# The launcher sweeps (submitit_local, a local Ray) in a venv of their own: the Ray launcher
+# pins cloudpickle<3, which resolves to an older joblib than the main venv has.
+SCALE_VENV ?= .venv-scale
+SCALE_STAMP := $(SCALE_VENV)/.installed-stamp
+
+$(SCALE_STAMP): pyproject.toml
+	test -x $(SCALE_VENV)/bin/python || python3 -m venv $(SCALE_VENV)
+	$(SCALE_VENV)/bin/python -m pip install -q --upgrade pip
+	$(SCALE_VENV)/bin/python -m pip install -q torch==2.13.0
+	$(SCALE_VENV)/bin/python -m pip install -q -e '.[dev,ray]'
+	touch $(SCALE_STAMP)
+
+test-scale: $(SCALE_STAMP)
+	$(SCALE_VENV)/bin/python -m pytest -q -p no:cacheprovider -m 'scale or not scale' tests/test_launchers.py $(ARGS)
 
 bench: setup
 	$(PY) -m dacorl.bench $(ARGS)
@@ -40,4 +52,4 @@ lint: setup
 	$(VENV)/bin/ruff check .
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) $(SCALE_VENV) .pytest_cache
