@@ -10,6 +10,7 @@ from conftest import ROOT, TRAIN
 
 from dacorl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dacorl.tracking import read_run
+from dacorl.tracking.check import check_run
 
 ARGS = ["protocol=smoke", "tasks.num_tasks=3", "protocol.iterations_per_task=20",
         "protocol.eval_every=5", "eval.generalization_episodes=2"]
@@ -68,6 +69,8 @@ def test_sigkill_after_the_second_test_then_resume_is_identical(tmp_path, refere
     assert [r["R_ave"] for r in topics["/test"]] == reference["R_ave"]
     assert [r["global_iteration"] for r in topics["/train"]] == list(range(1, 61))
     assert (d / "metrics.part1.mcap").exists()
+    status, lines = check_run(d)  # the killed first part is superseded: the run is complete
+    assert status == 0 and any("superseded" in line for line in lines)
 
 
 def test_sigterm_checkpoints_and_exits_resumable(tmp_path, reference, run_train):

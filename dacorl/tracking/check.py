@@ -19,7 +19,7 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from dacorl.tracking.reader import McapRecovery, recover_mcap
+from dacorl.tracking.reader import McapRecovery, mcap_parts, record_parts, recover_mcap
 
 OK, TRUNCATED, BROKEN = 0, 1, 2
 
@@ -140,21 +140,27 @@ def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
     run_dir = Path(run_dir)
     lines: list[str] = [f"{run_dir}:"]
     status = OK
-    mcap_path = run_dir / "metrics.mcap"
+    # A resumed run has part files; an earlier part cut short by the kill it resumed from is
+    # expected, so only the last part decides the status.
+    mcaps = mcap_parts(run_dir)
     m = None
-    if mcap_path.exists():
-        m = recover_mcap(mcap_path)
-        lines.append("  " + m.describe())
-        status = max(status, OK if m.complete else TRUNCATED if m.num_messages else BROKEN)
-    else:
+    for i, path in enumerate(mcaps):
+        m = recover_mcap(path)
+        last = i == len(mcaps) - 1
+        lines.append("  " + m.describe() + ("" if last else "; superseded by the next part"))
+        if last:
+            status = max(status, OK if m.complete else TRUNCATED if m.num_messages else BROKEN)
+    if not mcaps:
         lines.append("  metrics.mcap: missing")
         status = BROKEN
-    rrd_path = run_dir / "run.rrd"
-    if rrd_path.exists():
-        r = recover_rrd(rrd_path)
-        lines.append("  " + r.describe())
-        status = max(status, OK if r.complete else TRUNCATED if r.readable else BROKEN)
-    else:
+    rrds = record_parts(run_dir, "run", ".rrd")
+    for i, path in enumerate(rrds):
+        r = recover_rrd(path)
+        last = i == len(rrds) - 1
+        lines.append("  " + r.describe() + ("" if last else "; superseded by the next part"))
+        if last:
+            status = max(status, OK if r.complete else TRUNCATED if r.readable else BROKEN)
+    if not rrds:
         lines.append("  run.rrd: absent (tracking.rerun=false?)")
     summary = run_dir / "summary.json"
     if summary.exists():

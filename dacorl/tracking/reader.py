@@ -104,13 +104,18 @@ def read_mcap(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict]]
     return rec.topics, rec.metadata
 
 
+def record_parts(run_dir: str | os.PathLike, stem: str, suffix: str) -> list[Path]:
+    """``<stem><suffix>`` and, after resumes, ``<stem>.part1<suffix>``, ... in order."""
+    run_dir = Path(run_dir)
+    parts = sorted(run_dir.glob(f"{stem}.part*{suffix}"),
+                   key=lambda p: int(p.name.split(".part")[1].split(".")[0]))
+    first = run_dir / f"{stem}{suffix}"
+    return ([first] if first.exists() else []) + parts
+
+
 def mcap_parts(run_dir: str | os.PathLike) -> list[Path]:
     """``metrics.mcap`` and, after resumes, ``metrics.part1.mcap``, ... in order."""
-    run_dir = Path(run_dir)
-    parts = sorted(run_dir.glob("metrics.part*.mcap"),
-                   key=lambda p: int(p.name.split(".part")[1].split(".")[0]))
-    first = run_dir / "metrics.mcap"
-    return ([first] if first.exists() else []) + parts
+    return record_parts(run_dir, "metrics", ".mcap")
 
 
 def read_run(run_dir: str | os.PathLike) -> tuple[dict[str, list[dict]], dict[str, dict]]:
