@@ -28,7 +28,15 @@ tables: setup
 figures: setup
 	$(PY) -m analysis figures $(ARGS)
 
-.PHONY: tables figures
+# Publish: the compact results of the finished runs under outputs/ into analysis/results/, and
+# the tables and figures made from them (what a fresh clone's `make tables` regenerates).
+results: setup
+	$(PY) -m analysis export --runs outputs --out analysis/results
+	$(PY) -m analysis tables --runs analysis/results --out analysis/results/tables
+	$(PY) -m analysis figures --runs analysis/results --out analysis/results/figures
+	$(PY) -m analysis report
+
+.PHONY: tables figures results
 
 # The launcher sweeps (submitit_local, a local Ray) in a venv of their own: the Ray launcher
 # pins cloudpickle<3, which resolves to an older joblib than the main venv has.

@@ -1,26 +1,52 @@
-"""Command line: ``python -m analysis tables|figures|alphas [--runs DIR] [--out DIR]``."""
+"""Command line: ``python -m analysis tables|figures|alphas|sigmas|export [--runs DIR]
+[--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 import time
 from pathlib import Path
 
 from analysis.detection import choose_alpha, detection_results
-from analysis.load import ID_COLUMNS, load_runs
+from analysis.load import ID_COLUMNS, discover, load_runs
+from analysis.results import PUBLISHED, export, is_results_dir, load_results
 from analysis.select import Context
 from analysis.style import ENVS, K_VALUES, NAVIGATION, TABLE3_EXPERIMENT
 
+DEFAULT_RUNS = "outputs"
 DEFAULT_OUT = {"tables": "outputs/paper/tables", "figures": "outputs/paper/figures",
-               "alphas": "outputs/paper/tables"}
+               "alphas": "outputs/paper/tables", "sigmas": str(PUBLISHED),
+               "export": str(PUBLISHED)}
+
+
+def _load(args, out: Path, cache: Path | None):
+    """(runs or None, where they came from). ``--runs`` names a tree of run directories or a
+    results directory; without it: outputs/, else (a fresh clone) the committed results."""
+    if args.runs is not None:
+        root = Path(args.runs)
+        if is_results_dir(root):
+            return load_results(root), str(root)
+        return (load_runs(root, cache_dir=cache, exclude=[out]) if root.exists() else None), \
+            str(root)
+    root = Path(DEFAULT_RUNS)
+    if root.exists() and discover(root, exclude=[out]):
+        return load_runs(root, cache_dir=cache, exclude=[out]), DEFAULT_RUNS
+    if is_results_dir(PUBLISHED):
+        rs = load_results(PUBLISHED)
+        where = os.path.relpath(PUBLISHED)
+        print(f"{DEFAULT_RUNS}/ holds no runs: using the committed results in {where}/ "
+              f"({len(rs.runs)} runs; --runs DIR reads others)")
+        return rs, where
+    return None, DEFAULT_RUNS
 
 
 def _context(args, out: Path, need_runs: bool = True):
     cache = None if args.no_cache else Path(args.cache or out / ".cache")
-    runs_root = Path(args.runs)
-    rs = load_runs(runs_root, cache_dir=cache, exclude=[out]) if need_runs and \
-        runs_root.exists() else None
+    rs, where = _load(args, out, cache) if need_runs else (None, DEFAULT_RUNS)
+    args.runs_used = where
     det = detection_results(list(ENVS), cache)
     runs = rs.runs if rs is not None else load_runs_empty()
     return rs, Context(runs=runs, defaults=det["defaults"], intervals=det["intervals"],
@@ -61,6 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
     if argv is None:
         argv = sys.argv[1:]
+    if argv[:1] == ["report"]:  # python -m analysis report [--check]
+        from analysis.report import main as report_main
+
+        ap_r = argparse.ArgumentParser(prog="python -m analysis report",
+                                       description="bring the tables quoted in "
+                                       "analysis/REPORT.md up to date with analysis/results")
+        ap_r.add_argument("--check", action="store_true", help="only check; exit 1 if stale")
+        return report_main(check=ap_r.parse_args(argv[1:]).check)
     if argv[:1] == ["status"]:  # python -m analysis status SWEEP_DIR
         from analysis.status import main as status_main
 
@@ -69,18 +103,24 @@ def main(argv: list[str] | None = None) -> int:
             ap_s.add_argument("sweep_dir")
             ap_s.parse_args(argv[1:])
         return status_main(argv[1])
-    ap.add_argument("command", choices=("tables", "figures", "alphas"),
+    ap.add_argument("command", choices=("tables", "figures", "alphas", "sigmas", "export"),
                     help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
                          "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
-                         "sweeps (conf/experiment/table3_contexts_type*.yaml)")
-    ap.add_argument("--runs", default="outputs", help="tree of run directories (default: "
-                    "outputs)")
+                         "sweeps (conf/experiment/table3_contexts_type*.yaml); sigmas: the "
+                         "detection study that chooses each navigation env's context.sigma "
+                         "(sigma_selection.{md,json}); export: the compact results of the "
+                         "finished runs (default --out analysis/results)")
+    ap.add_argument("--runs", default=None, help="tree of run directories, or a results "
+                    "directory (default: outputs, or the committed analysis/results when "
+                    "outputs holds no runs)")
     ap.add_argument("--out", default=None, help="output directory (default: "
                     "outputs/paper/tables or outputs/paper/figures)")
     ap.add_argument("--protocol", default=None, help="use runs of this protocol only "
                     "(default: per table the most faithful one present: paper, quick, smoke)")
     ap.add_argument("--cache", default=None, help="cache directory (default: <out>/.cache)")
     ap.add_argument("--no-cache", action="store_true", help="parse everything afresh")
+    ap.add_argument("--include-partial", action="store_true", help="export: also runs that "
+                    "have not finished (flagged in the tables)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     out = Path(args.out or DEFAULT_OUT[args.command])
@@ -94,6 +134,33 @@ def main(argv: list[str] | None = None) -> int:
             ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
             vals = ",".join(f"{a:g}" for a in alphas if a is not None)
             print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
+        return 0
+
+    if args.command == "sigmas":
+        from analysis.detection import (
+            compose_env_defaults,
+            sigma_selection,
+            sigma_selection_markdown,
+        )
+
+        rows = sigma_selection(compose_env_defaults(list(NAVIGATION)))
+        (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
+        md = sigma_selection_markdown(rows)
+        (out / "sigma_selection.md").write_text(md)
+        print(md)
+        return 0
+
+    if args.command == "export":
+        runs = Path(args.runs or DEFAULT_RUNS)
+        if not runs.exists() or is_results_dir(runs):
+            ap.error(f"--runs: {runs} is not a tree of run directories")
+        cache = None if args.no_cache else Path(args.cache or runs / ".cache")
+        rs = load_runs(runs, cache_dir=cache, exclude=[out])
+        files = export(rs, out, include_partial=args.include_partial)
+        left = len(rs.runs) - json.loads(files[-1].read_text())["runs"]
+        print(f"{len(rs.runs) - left} run(s) from {runs} exported to {out}"
+              + (f"; {left} partial run(s) left out (--include-partial keeps them)"
+                 if left else ""))
         return 0
 
     rs, ctx = _context(args, out)
@@ -111,11 +178,11 @@ def main(argv: list[str] | None = None) -> int:
         if rs is None:
             from analysis.load import RunSet
 
-            rs = RunSet(Path(args.runs), [], [], ctx.runs)
+            rs = RunSet(Path(args.runs_used), [], [], ctx.runs)
         written = write_figures(ctx, rs, out)
         extra = partial_commands(ctx)
-    n = 0 if rs is None else len(rs.records)
-    print(f"{len(written)} files in {out} from {n} run(s) under {args.runs} "
+    n = 0 if rs is None else len(rs.runs)
+    print(f"{len(written)} files in {out} from {n} run(s) under {args.runs_used} "
           f"({time.perf_counter() - t0:.1f} s)")
     _report(rs, ctx, out, extra)
     return 0

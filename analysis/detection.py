@@ -222,3 +222,78 @@ def choose_alpha(intervals_by_seed: dict[str, dict[str, list[float]]], k: int) -
     ref = intervals_by_seed.get("0", {}).get(str(k)) or spans[0]
     mid = (ref[0] + ref[1]) / 2
     return float(best[np.argmin(np.abs(best - mid))])
+
+
+#: the sigma grid of the selection rule (:func:`sigma_selection`)
+SIGMA_GRID = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+#: the task sequence hyperparameters are chosen on; the tables use the env default (0)
+SELECTION_TASKS_SEED = 1
+
+
+def sigma_selection(env_defaults: dict[str, dict], sigmas=SIGMA_GRID,
+                    tasks_seed: int = SELECTION_TASKS_SEED, seeds=SEEDS) -> list[dict]:
+    """The rule behind each navigation env's ``context.sigma``, by context detection alone.
+
+    On the selection task sequence ``tasks_seed`` (not the tables' sequence), for each sigma:
+    the mean over learning seeds of the width of the alpha interval (0.001 grid) that gives
+    K_T = the number of generating clusters, and K_T and ARI at the env's default alpha.
+    The rule picks the sigma with the widest interval: the one whose detector is least
+    sensitive to alpha around the true structure. No return of any method enters it.
+    """
+    import copy
+
+    from dacorl.metrics import adjusted_rand_index
+
+    rows = []
+    for env, d in env_defaults.items():
+        if d["env"].get("family") != "navigation":
+            continue
+        alpha = float(d["context"]["alpha"])
+        for sigma in sigmas:
+            dd = copy.deepcopy(d)
+            dd["tasks"]["seed"], dd["context"]["sigma"] = tasks_seed, sigma
+            widths, ks, aris = [], [], []
+            for s in seeds:
+                st = DetectionStudy(dd, s)
+                k_true = len(set(st.labels.tolist()))
+                iv = st.intervals(k_max=k_true)
+                lo_hi = iv.get(k_true)
+                widths.append(0.0 if lo_hi is None else round(lo_hi[1] - lo_hi[0] + ALPHA_STEP, 6))
+                det = st.detect(alpha)
+                ks.append(det.num_contexts)
+                aris.append(adjusted_rand_index(st.labels.tolist(), det.assignments.tolist()))
+            rows.append({"env": env, "tasks_seed": tasks_seed, "sigma": sigma,
+                         "true_K": k_true, "width": float(np.mean(widths)),
+                         "alpha": alpha, "K_T": ks, "ari": float(np.mean(aris))})
+    for env in {r["env"] for r in rows}:
+        mine = [r for r in rows if r["env"] == env]
+        best = max(mine, key=lambda r: (r["width"], -abs(r["sigma"] - 0.25)))
+        for r in mine:
+            r["chosen"] = r is best
+        cur = float(env_defaults[env]["context"]["sigma"])
+        for r in mine:
+            r["default"] = bool(np.isclose(r["sigma"], cur))
+    return rows
+
+
+def sigma_selection_markdown(rows: list[dict]) -> str:
+    envs = list(dict.fromkeys(r["env"] for r in rows))
+    ts = rows[0]["tasks_seed"] if rows else SELECTION_TASKS_SEED
+    lines = ["# Choosing context.sigma by context detection alone", "",
+             f"Selection task sequence tasks.seed={ts} (the tables use tasks.seed=0); learning "
+             f"seeds {', '.join(map(str, SEEDS))}. *width*: mean width of the alpha interval "
+             "that gives K_T = the number of generating clusters; the rule takes the widest "
+             "(**bold**). K_T and ARI at the default alpha. `*` marks the value in conf/env. "
+             "Written by `python -m analysis sigmas`.", ""]
+    for env in envs:
+        mine = [r for r in rows if r["env"] == env]
+        lines += [f"## {env} (true K = {mine[0]['true_K']}, alpha {mine[0]['alpha']:g})", "",
+                  "| sigma | width | K_T per seed | ARI |", "|--:|--:|:--|--:|"]
+        for r in mine:
+            s = f"{r['sigma']:g}" + (" *" if r["default"] else "")
+            w = f"{r['width']:.3f}"
+            if r["chosen"]:
+                s, w = f"**{s}**", f"**{w}**"
+            lines.append(f"| {s} | {w} | {', '.join(map(str, r['K_T']))} | {r['ari']:.2f} |")
+        lines.append("")
+    return "\n".join(lines)

@@ -33,6 +33,13 @@ DEFAULT_HEAD_INIT = "nearest_head"
 
 #: preference when runs of several protocols exist for one table: the most faithful first
 PROTOCOL_RANK: tuple[str, ...] = ("paper", "quick", "smoke")
+#: what each protocol is, said on every table made from it
+PROTOCOL_NOTES: dict[str, str] = {
+    "paper": "the paper's protocol",
+    "quick": "a tenth of the paper's training (100 policy iterations per task) with the "
+             "paper's 10 tests per task, not the paper's protocol",
+    "smoke": "a few iterations: a pipeline check, not a result",
+}
 
 #: Table III / VII / Fig. 9 rows
 K_VALUES: tuple[int, ...] = tuple(range(1, 9))

@@ -35,11 +35,13 @@ EXPERIMENTS = {
                        "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
                        "seed": "0,1,2,3,4"}, 90),
     "table3_contexts_type1": (None, 40),
-    "table3_contexts_type2": (None, 40),
-    "table3_contexts_type3": (None, 35),
+    "table3_contexts_type2": (None, 35),
+    "table3_contexts_type3": (None, 40),
     "fig7_head_init": ({"env": "navigation_type1,navigation_type2,navigation_type3",
                         "head_init": "random,random_head,nearest_head", "seed": "0,1,2,3,4"},
                        45),
+    # the swept key (context.sigma or method.kd_lambda) is given on the command line
+    "sensitivity_type1": ({"seed": "0,1"}, 2),
 }
 
 

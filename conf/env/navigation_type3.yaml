@@ -11,5 +11,5 @@ env:
   horizon: 100
 
 context:
-  sigma: 0.25   # feature-space scale of the CRP likelihood; see README "Choices"
+  sigma: 0.4    # feature-space scale of the CRP likelihood; see README "Choices"
   alpha: 0.5

@@ -8,16 +8,13 @@ assumes:
   task_labels: false
   num_contexts: true          # K is given
 num_contexts: null            # K; null = num_contexts_per_env[env.name]
-# K = the number of contexts DaCoRL's detector finds on the env with its default context.alpha /
-# context.sigma (conf/env), tasks.seed 0: the most frequent K_T over learning seeds 0-4
-# (type I: 5,4,4,5,4; type II: 5,4,4,4,4; type III: 5,7,5,5,5). Changing context.alpha or
-# tasks.seed calls for method.num_contexts=K.
-# MuJoCo (conf/env sigma calibration, alpha 0.5): hopper 4,5,4,7,3; halfcheetah 4,4,4,5,4;
-# ant 3,7,3,4,4 (3 and 4 tie: the median, 4).
+# K = the number of generating clusters of the task sequence (4 on every env: tasks.cluster_sizes
+# has 4 entries): CDKD assumes K known, as the Oracle assumes the labels. Not read from any
+# method's result. A sequence with another number of clusters calls for method.num_contexts=K.
 num_contexts_per_env:
   navigation_type1: 4
   navigation_type2: 4
-  navigation_type3: 5
+  navigation_type3: 4
   hopper: 4
   halfcheetah: 4
   ant: 4

@@ -1,0 +1,126 @@
+"""Compact results (analysis/results.py): export, read back, and the published tables."""
+
+from __future__ import annotations
+
+import filecmp
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis.__main__ import main as analysis_main
+from analysis.load import load_runs
+from analysis.results import PUBLISHED, export, is_results_dir, load_results, load_summaries
+
+REPO = Path(__file__).resolve().parent.parent
+RUNS = REPO / "tests" / "fixtures" / "runs"
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("results-cache")
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, cache_dir) -> Path:
+    out = tmp_path_factory.mktemp("results")
+    export(load_runs(RUNS, cache_dir=cache_dir), out, include_partial=True)
+    return out
+
+
+def _files(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir() if p.is_file())
+
+
+def test_tables_from_results_equal_tables_from_runs_byte_for_byte(exported, cache_dir,
+                                                                   tmp_path):
+    live, stored = tmp_path / "live", tmp_path / "stored"
+    for runs, out in ((RUNS, live), (exported, stored)):
+        assert analysis_main(["tables", "--runs", str(runs), "--out", str(out),
+                              "--cache", str(cache_dir)]) == 0
+    assert _files(live) == _files(stored) and "table1.md" in _files(live)
+    _, mismatch, errors = filecmp.cmpfiles(live, stored, _files(live), shallow=False)
+    assert not mismatch and not errors
+
+
+def test_results_read_back_what_the_runs_hold(exported, cache_dir):
+    rs, back = load_runs(RUNS, cache_dir=cache_dir), load_results(exported)
+    assert is_results_dir(exported) and not is_results_dir(RUNS)
+    assert back.runs["path"].tolist() == sorted(rs.runs["path"])
+    a, b = rs.curves().sort_values(["path", "global_iteration"]), back.curves()
+    assert a["R_ave"].tolist() == b.sort_values(["path", "global_iteration"])["R_ave"].tolist()
+    # training returns: the mean over periods per within-task iteration, what Fig. 7 draws
+    ta = rs.train().groupby(["path", "iteration"], as_index=False)["train_return"].mean()
+    tb = back.train().sort_values(["path", "iteration"])
+    assert ta["path"].tolist() == tb["path"].tolist()
+    assert ta["train_return"].tolist() == tb["train_return"].tolist()
+    summaries = load_summaries(exported)
+    finished = [r for r in rs.records if r.summary is not None]
+    assert len(summaries) == len(finished)
+    for r in finished:  # every key but the R_ave curve, floats to 6 significant digits
+        s = summaries[r.path]
+        assert set(s) == set(r.summary) - {"R_ave", "eval_iterations"}
+        assert s["context_assignments"] == r.summary["context_assignments"]
+        assert np.allclose(s["transfer_matrix"], r.summary["transfer_matrix"], rtol=1e-5)
+        assert s["R_bar_ave"] == pytest.approx(r.summary["R_bar_ave"], rel=1e-5)
+
+
+def test_export_leaves_partial_runs_out_and_is_deterministic(cache_dir, tmp_path):
+    rs = load_runs(RUNS, cache_dir=cache_dir)
+    n_partial = int(rs.runs["partial"].sum())
+    assert n_partial >= 1  # the fixtures hold one run cut short
+    one, two = tmp_path / "a", tmp_path / "b"
+    export(rs, one)
+    export(rs, two)
+    manifest = json.loads((one / "results.json").read_text())
+    assert manifest["runs"] == len(rs.runs) - n_partial
+    assert manifest["left_out_partial"] == n_partial
+    assert not load_results(one).runs["partial"].any()
+    _, mismatch, _ = filecmp.cmpfiles(one, two, _files(one), shallow=False)
+    assert not mismatch  # gzip without timestamps: same runs, same bytes
+
+
+def test_figures_build_from_results(exported, cache_dir, tmp_path):
+    assert analysis_main(["figures", "--runs", str(exported), "--out", str(tmp_path),
+                          "--cache", str(cache_dir)]) == 0
+    assert {f"fig{k}.png" for k in (3, 4, 7, 9)} <= set(_files(tmp_path))
+
+
+def test_a_fresh_clone_regenerates_the_published_tables(cache_dir, tmp_path, monkeypatch,
+                                                        capsys):
+    """`make tables` where outputs/ holds no runs reads analysis/results and writes exactly
+    the committed analysis/results/tables."""
+    assert is_results_dir(PUBLISHED), "analysis/results is not a results directory"
+    published = PUBLISHED / "tables"
+    monkeypatch.chdir(tmp_path)  # no outputs/ here, as on a fresh clone
+    out = tmp_path / "outputs" / "paper" / "tables"
+    assert analysis_main(["tables", "--out", str(out), "--cache", str(cache_dir)]) == 0
+    assert "using the committed results" in capsys.readouterr().out
+    names = _files(published)
+    assert _files(out) == names and "table1.md" in names
+    _, mismatch, errors = filecmp.cmpfiles(out, published, names, shallow=False)
+    assert not mismatch and not errors, mismatch
+
+
+def test_the_report_quotes_a_table_beside_the_paper(tmp_path):
+    from analysis.report import render
+
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "table1.md").write_text(
+        "# Table I: x\n\nOurs: mean; protocol `quick`.\n\n| a |\n|:-:|\n| 1 |\n\n"
+        "Beside the paper:\n\n| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n")
+    text = "intro\n<!-- include tables/table1.md -->\nstale\n<!-- /include -->\nend\n"
+    out = render(text, tmp_path)
+    assert out == ("intro\n<!-- include tables/table1.md -->\nOurs: mean; protocol `quick`.\n\n"
+                   "| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n"
+                   "<!-- /include -->\nend\n")
+    assert render(out, tmp_path) == out
+    assert "not been published" in render(text.replace("table1", "table9"), tmp_path)
+
+
+def test_the_committed_report_quotes_the_published_tables():
+    from analysis.report import REPORT, main
+
+    assert REPORT.is_file()
+    assert main(check=True) == 0
