@@ -234,12 +234,17 @@ def run_metrics(rec: RunRecord) -> dict:
     # transfer matrix R_i(j): the last test of each finished period (SPEC 5)
     transfer = rec.test_returns[done].T if done.any() else np.zeros((0, 0))
     first = rec.train_iteration == 1
+    early = rec.train_iteration <= 100
     out = {
         "R_bar_ave": float(rec.r_ave.mean()) if len(rec.r_ave) else math.nan,
         "forgetting": forgetting(transfer) if transfer.size else math.nan,
         "initial_performance": float(rec.train_return[first].mean()) if first.any()
         else math.nan,
         "generalization": math.nan,
+        # mean training return over the first 100 iterations of every task: the area under
+        # Fig. 7's curve (how fast a new task is learnt)
+        "train_return_first100": float(rec.train_return[early].mean()) if early.any()
+        else math.nan,
         "num_contexts": rec.num_contexts[-1] if rec.num_contexts else math.nan,
         "ari": adjusted_rand_index(rec.true_contexts, rec.contexts) if rec.contexts
         else math.nan,

@@ -432,9 +432,10 @@ def write_tables(ctx: Context, out: Path) -> list[Path]:
             p = out / f"{t.name}.{ext}"
             p.write_text(fn(t, ctx))
             written.append(p)
+    from analysis.claims import write_claims
     from analysis.sensitivity import write_sensitivity
 
-    return written + write_sensitivity(ctx, out)
+    return written + write_sensitivity(ctx, out) + write_claims(ctx, load_paper_values(), out)
 
 
 def partial_commands(ctx: Context) -> list[str]:

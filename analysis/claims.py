@@ -1,0 +1,172 @@
+"""The paper's comparative claims, checked on our runs: ``claims.{md,csv}``.
+
+Each claim is a difference of means over learning seeds (DaCoRL minus a rival; a head init
+minus another) with a percentile-bootstrap 95% interval (seeds resampled within each group,
+fixed generator), beside the paper's difference of its printed means. Verdict: *holds* when
+our interval excludes 0 on the paper's side, *opposite* when it excludes 0 on the other side,
+*unresolved* when it contains 0 (too few seeds or no real difference), *missing* without runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.select import Context
+from analysis.stats import BOOTSTRAP_SAMPLES, BOOTSTRAP_SEED
+from analysis.style import ENV_LABELS, HEAD_INIT_LABELS, METHOD_LABELS, NAVIGATION
+
+#: (metric, which way is better, the paper's table of it, what it measures)
+METRICS = (("R_bar_ave", "max", {"navigation": "table1", "mujoco": "table2"},
+            "R̄_ave (Tables I, II)"),
+           ("forgetting", "min", {"any": "table6"}, "forgetting F (Table VI)"),
+           ("initial_performance", "max", {"any": "table4"}, "initial performance (Table IV)"),
+           ("generalization", "max", {"any": "table5"}, "generalization (Table V)"))
+RIVALS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "oracle")
+#: Fig. 7's claim: nearest-head best, then random-head, then random (pairs: better, worse)
+HEAD_INIT_PAIRS = (("nearest_head", "random_head"), ("nearest_head", "random"),
+                   ("random_head", "random"))
+
+
+def diff_ci(a, b) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its percentile-bootstrap 95% interval."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = float(a.mean() - b.mean())
+    if len(a) < 2 or len(b) < 2:
+        return d, math.nan, math.nan
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    da = a[rng.integers(0, len(a), (BOOTSTRAP_SAMPLES, len(a)))].mean(axis=1)
+    db = b[rng.integers(0, len(b), (BOOTSTRAP_SAMPLES, len(b)))].mean(axis=1)
+    lo, hi = np.percentile(da - db, [2.5, 97.5])
+    return d, float(lo), float(hi)
+
+
+def verdict(lo: float, hi: float, paper_sign: float) -> str:
+    if math.isnan(lo):
+        return "unresolved"
+    if lo > 0 or hi < 0:
+        ours = 1.0 if lo > 0 else -1.0
+        return "holds" if paper_sign == 0 or ours == paper_sign else "opposite"
+    return "unresolved"
+
+
+def _values(runs: pd.DataFrame, metric: str, **eq) -> tuple[list[float], list[int]]:
+    r = runs
+    for k, v in eq.items():
+        r = r[r[k] == v]
+    r = r[~r[metric].isna()]
+    return r[metric].tolist(), sorted(int(s) for s in r["seed"])
+
+
+def _paper_mean(pv: dict, table: str, row: str, env: str) -> float | None:
+    v = pv.get(table, {}).get(row, {}).get(env)
+    return None if v is None else float(v[0] if isinstance(v, list) else v)
+
+
+def build_claims(ctx: Context, pv: dict) -> list[dict]:
+    rows = []
+    for metric, better, tables, what in METRICS:
+        envs = NAVIGATION  # the navigation columns; MuJoCo joins once its runs exist
+        runs, protocol = ctx.main_runs(envs)
+        sign = 1.0 if better == "max" else -1.0
+        table = tables.get("navigation", tables.get("any"))
+        for env in envs:
+            a, sa = _values(runs, metric, env=env, method="dacorl") if not runs.empty \
+                else ([], [])
+            for rival in RIVALS:
+                b, sb = _values(runs, metric, env=env, method=rival) if not runs.empty \
+                    else ([], [])
+                pa, pb = _paper_mean(pv, table, "dacorl", env), _paper_mean(pv, table, rival,
+                                                                             env)
+                pd_ = None if pa is None or pb is None else pa - pb
+                row = {"claim": what, "metric": metric, "better": better, "env": env,
+                       "a": "dacorl", "b": rival, "protocol": protocol,
+                       "n_a": len(a), "n_b": len(b), "paper_diff": pd_}
+                if not a or not b:
+                    row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
+                else:
+                    d, lo, hi = diff_ci(a, b)
+                    # the paper's side: its sign, else "DaCoRL better" for the rivals
+                    want = (np.sign(pd_) if pd_ else sign) * 1.0
+                    row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, want))
+                rows.append(row)
+    runs, protocol = ctx.head_init_runs(NAVIGATION)
+    for env in NAVIGATION:
+        for a_h, b_h in HEAD_INIT_PAIRS:
+            a, _ = _values(runs, "train_return_first100", env=env, head_init=a_h) \
+                if not runs.empty else ([], [])
+            b, _ = _values(runs, "train_return_first100", env=env, head_init=b_h) \
+                if not runs.empty else ([], [])
+            row = {"claim": "mean training return, first 100 iterations of each task (Fig. 7)",
+                   "metric": "train_return_first100", "better": "max", "env": env, "a": a_h,
+                   "b": b_h, "protocol": protocol, "n_a": len(a), "n_b": len(b),
+                   "paper_diff": None}
+            if not a or not b:
+                row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
+            else:
+                d, lo, hi = diff_ci(a, b)
+                row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, 1.0))
+            rows.append(row)
+    return rows
+
+
+def _label(k: str) -> str:
+    return METHOD_LABELS.get(k) or HEAD_INIT_LABELS.get(k) or k
+
+
+def _num(x) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    s = f"{x:+.2f}"
+    return "+0.00" if s == "-0.00" else s
+
+
+def to_markdown(rows: list[dict]) -> str:
+    protocols = sorted({r["protocol"] for r in rows})
+    out = ["# The paper's claims on our runs", "",
+           "Difference of means over learning seeds (first minus second) with a bootstrap 95% "
+           "interval; the paper's difference from its printed means. *holds*: our interval "
+           "excludes 0 on the paper's side (for Fig. 7, the paper's ordering nearest-head > "
+           "random-head > random); *opposite*: it excludes 0 on the other side; *unresolved*: "
+           f"it contains 0. Protocol `{'`, `'.join(protocols)}`; n = runs per side.", ""]
+    for claim in dict.fromkeys(r["claim"] for r in rows):
+        mine = [r for r in rows if r["claim"] == claim]
+        better = "higher" if mine[0]["better"] == "max" else "lower"
+        out += [f"## {claim} ({better} is better)", "",
+                "| env | first | second | ours | 95% CI | n | paper | verdict |",
+                "|:--|:--|:--|--:|:-:|:-:|--:|:--|"]
+        for r in mine:
+            ci = "-" if math.isnan(r["lo"]) else f"[{_num(r['lo'])}, {_num(r['hi'])}]"
+            out.append(f"| {ENV_LABELS[r['env']]} | {_label(r['a'])} | {_label(r['b'])} | "
+                       f"{_num(r['diff'])} | {ci} | {r['n_a']}/{r['n_b']} | "
+                       f"{_num(r['paper_diff'])} | {r['verdict']} |")
+        counts = {v: sum(r["verdict"] == v for r in mine)
+                  for v in ("holds", "opposite", "unresolved", "missing")}
+        out += ["", "Verdicts: " + ", ".join(f"{v} {n}" for v, n in counts.items() if n) + ".",
+                ""]
+    return "\n".join(out)
+
+
+def to_csv(rows: list[dict]) -> str:
+    cols = ["claim", "metric", "better", "env", "a", "b", "protocol", "n_a", "n_b", "diff",
+            "lo", "hi", "paper_diff", "verdict"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r[k] is None or (isinstance(r[k], float) and math.isnan(r[k]))
+                        else repr(r[k]) if isinstance(r[k], float) else r[k]) for k in cols})
+    return buf.getvalue()
+
+
+def write_claims(ctx: Context, pv: dict, out: Path) -> list[Path]:
+    rows = build_claims(ctx, pv)
+    md, cs = out / "claims.md", out / "claims.csv"
+    md.write_text(to_markdown(rows))
+    cs.write_text(to_csv(rows))
+    return [md, cs]

@@ -1,0 +1,58 @@
+"""The claim checks of analysis/claims.py: difference intervals and verdicts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis.claims import build_claims, diff_ci, verdict
+from analysis.select import Context
+
+
+def test_difference_interval_and_verdicts():
+    d, lo, hi = diff_ci([1.0, 2.0, 3.0], [10.0, 11.0, 12.0])
+    assert d == -9.0 and lo < d < hi < 0
+    assert verdict(lo, hi, -1.0) == "holds"
+    assert verdict(lo, hi, 1.0) == "opposite"
+    d, lo, hi = diff_ci([1.0, 5.0, 9.0], [4.0, 5.0, 6.0])
+    assert lo < 0 < hi and verdict(lo, hi, 1.0) == "unresolved"
+    d, lo, hi = diff_ci([1.0], [2.0, 3.0])  # one seed: no interval
+    assert d == -1.5 and math.isnan(lo) and verdict(lo, hi, 1.0) == "unresolved"
+    # the interval is the percentile bootstrap of the difference of resampled means
+    a, b = np.arange(5.0), np.arange(5.0) + 1
+    _, lo, hi = diff_ci(a, b)
+    assert -3.0 < lo < -1.0 < hi < 1.0
+
+
+def _runs(rows):
+    base = {"tasks_seed": 0, "protocol": "quick", "head_init": "nearest_head", "alpha": 0.5,
+            "partial": False, "forgetting": 0.0, "initial_performance": 0.0,
+            "generalization": 0.0, "train_return_first100": 0.0}
+    return pd.DataFrame([{**base, **r} for r in rows])
+
+
+def test_claims_compare_dacorl_with_each_rival_on_the_main_runs():
+    rows = []
+    for s in range(3):
+        rows.append({"path": f"d{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
+                     "R_bar_ave": -10.0 - s * 0.1})
+        rows.append({"path": f"n{s}", "env": "navigation_type1", "method": "naive", "seed": s,
+                     "R_bar_ave": -20.0 - s * 0.1})
+        rows.append({"path": f"o{s}", "env": "navigation_type1", "method": "oracle",
+                     "seed": s, "R_bar_ave": -5.0 - s * 0.1})
+    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
+    ctx = Context(runs=_runs(rows), defaults=defaults, intervals={})
+    pv = {"table1": {"dacorl": {"navigation_type1": [-11.93, 0.43]},
+                     "naive": {"navigation_type1": [-20.44, 1.07]},
+                     "oracle": {"navigation_type1": [-12.79, 0.26]}}}
+    got = {(r["metric"], r["env"], r["b"]): r for r in build_claims(ctx, pv)}
+    naive = got[("R_bar_ave", "navigation_type1", "naive")]
+    assert naive["diff"] == pytest.approx(10.0)
+    assert naive["verdict"] == "holds" and naive["n_a"] == 3
+    assert naive["paper_diff"] == pytest.approx(-11.93 + 20.44)
+    oracle = got[("R_bar_ave", "navigation_type1", "oracle")]
+    assert oracle["verdict"] == "opposite"  # the paper has DaCoRL above its Oracle
+    assert got[("R_bar_ave", "navigation_type2", "naive")]["verdict"] == "missing"
