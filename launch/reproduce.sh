@@ -24,10 +24,10 @@ step 1 $PY launch/train.py -m +experiment=sensitivity_type1 $COMMON context.sigm
 step 1 $PY launch/train.py -m +experiment=sensitivity_type1 $COMMON method.kd_lambda=0.25,0.5
 # 2. Table I (and IV, V, VI, VIII, Figs. 3, 4), learning seeds 0-2 of every method.
 step 2 $PY launch/train.py -m +experiment=table1_navigation $COMMON seed=0,1,2
-# 3. Fig. 7: the two other head inits (nearest_head is Table I's DaCoRL), learning seed 0.
-step 3 $PY launch/train.py -m +experiment=fig7_head_init $COMMON head_init=random,random_head seed=0
-# 4. Table I, learning seeds 3-4.
-step 4 $PY launch/train.py -m +experiment=table1_navigation $COMMON seed=3,4
+# 3. Table I, learning seeds 3-4.
+step 3 $PY launch/train.py -m +experiment=table1_navigation $COMMON seed=3,4
+# 4. Fig. 7: the two other head inits (nearest_head is Table I's DaCoRL), learning seed 0.
+step 4 $PY launch/train.py -m +experiment=fig7_head_init $COMMON head_init=random,random_head seed=0
 # 5. Fig. 7, learning seeds 1-2.
 step 5 $PY launch/train.py -m +experiment=fig7_head_init $COMMON head_init=random,random_head seed=1,2
 # 6. MuJoCo, what fits here: every method, learning seed 0, on the first 10 of the 50 tasks of

@@ -71,6 +71,13 @@ def test_sigkill_after_the_second_test_then_resume_is_identical(tmp_path, refere
     assert (d / "metrics.part1.mcap").exists()
     status, lines = check_run(d)  # the killed first part is superseded: the run is complete
     assert status == 0 and any("superseded" in line for line in lines)
+    # the analysis reads the joined history too: its metrics are the summary's
+    from analysis.load import load_runs
+
+    row = load_runs(d).runs.iloc[0]
+    assert row["iterations_done"] == 60 and not row["partial"]
+    assert row["R_bar_ave"] == pytest.approx(s["R_bar_ave"], rel=1e-12)
+    assert row["forgetting"] == pytest.approx(s["forgetting"], rel=1e-12)
 
 
 def test_sigterm_checkpoints_and_exits_resumable(tmp_path, reference, run_train):
