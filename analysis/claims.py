@@ -131,8 +131,9 @@ def to_markdown(rows: list[dict]) -> str:
     out = ["# The paper's claims on our runs", "",
            "Difference of means over learning seeds (first minus second) with a bootstrap 95% "
            "interval; the paper's difference from its printed means. *holds*: our interval "
-           "excludes 0 on the paper's side (for Fig. 7, the paper's ordering nearest-head > "
-           "random-head > random); *opposite*: it excludes 0 on the other side; *unresolved*: "
+           "excludes 0 on the paper's side (where the paper prints no value, e.g. the Oracle's "
+           "forgetting: on DaCoRL's better side; for Fig. 7, the paper's ordering nearest-head "
+           "> random-head > random); *opposite*: it excludes 0 on the other side; *unresolved*: "
            f"it contains 0. Protocol `{'`, `'.join(protocols)}`; n = runs per side.", ""]
     for claim in dict.fromkeys(r["claim"] for r in rows):
         mine = [r for r in rows if r["claim"] == claim]
