@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from dacorl.tracking.reader import mcap_parts
+from dacorl.tracking.reader import join_part, mcap_parts
 
 CACHE_VERSION = 2  # 2: resumed runs' part files are read
 MCAP_NAME = "metrics.mcap"
@@ -110,18 +110,12 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
     topics: dict[str, list[dict]] = {}
     meta: dict[str, dict] = {}
     truncated, error = False, None
-    # a resumed run: metrics.mcap, then metrics.part1.mcap, ...; each later part starts with a
-    # "resume" metadata record holding the message counts at the checkpoint it resumed from,
-    # so what an earlier part logged after that checkpoint (redone work) is dropped. Only the
-    # last part's state (truncated or not) matters: an earlier killed part is superseded.
+    # a resumed run: metrics.mcap, metrics.part1.mcap, ... joined as read_run joins them.
+    # Only the last part's state (truncated or not) matters: an earlier killed part is
+    # superseded.
     for part in mcap_parts(run_dir) if mcap_path.exists() else []:
         p_topics, p_meta, truncated, error = _iter_mcap(part)
-        if "resume" in p_meta:
-            counts = json.loads(p_meta["resume"].get("counts", "{}"))
-            topics = {t: recs[: counts.get(t, 0)] for t, recs in topics.items()}
-        for t, recs in p_topics.items():
-            topics.setdefault(t, []).extend(recs)
-        meta.update(p_meta)
+        topics = join_part(topics, meta, p_topics, p_meta)
     summary = topics["/summary"][-1] if topics.get("/summary") else None
     if summary is None and sum_path.exists():
         try:

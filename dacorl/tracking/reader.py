@@ -128,11 +128,22 @@ def read_run(run_dir: str | os.PathLike) -> tuple[dict[str, list[dict]], dict[st
     topics: dict[str, list[dict]] = {}
     meta: dict[str, dict] = {}
     for path in mcap_parts(run_dir):
-        part_topics, part_meta = read_mcap(path)
-        if "resume" in part_meta:
-            counts = json.loads(part_meta["resume"].get("counts", "{}"))
-            topics = {t: recs[: counts.get(t, 0)] for t, recs in topics.items()}
-        for t, recs in part_topics.items():
-            topics.setdefault(t, []).extend(recs)
-        meta.update(part_meta)
+        topics = join_part(topics, meta, *read_mcap(path))
     return topics, meta
+
+
+def join_part(topics: dict[str, list[dict]], meta: dict[str, dict],
+              part_topics: dict[str, list[dict]], part_meta: dict[str, dict]
+              ) -> dict[str, list[dict]]:
+    """The history so far with the next part appended (``meta`` is updated in place).
+
+    A part that resumed starts with a ``resume`` metadata record holding the message counts
+    per topic at its checkpoint; records of earlier parts past those counts are dropped.
+    """
+    if "resume" in part_meta:
+        counts = json.loads(part_meta["resume"].get("counts", "{}"))
+        topics = {t: recs[: counts.get(t, 0)] for t, recs in topics.items()}
+    for t, recs in part_topics.items():
+        topics.setdefault(t, []).extend(recs)
+    meta.update(part_meta)
+    return topics
