@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             sigma_selection_markdown,
         )
 
-        rows = sigma_selection(compose_env_defaults(list(NAVIGATION)))
+        rows = sigma_selection(compose_env_defaults(list(ENVS)))
         (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
         md = sigma_selection_markdown(rows)
         (out / "sigma_selection.md").write_text(md)

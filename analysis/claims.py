@@ -31,6 +31,15 @@ RIVALS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "oracle")
 #: Fig. 7's claim: nearest-head best, then random-head, then random (pairs: better, worse)
 HEAD_INIT_PAIRS = (("nearest_head", "random_head"), ("nearest_head", "random"),
                    ("random_head", "random"))
+#: Table III's claim: R̄_ave rises with K_T up to the generating clusters (4), then levels
+#: off. Pairs of K_T groups: (better, worse); "5-8" pools every run that ended above 4.
+TRUE_K = 4
+K_PAIRS = ((str(TRUE_K), "1"), (str(TRUE_K), "2"), (str(TRUE_K), str(TRUE_K - 1)),
+           ("5-8", str(TRUE_K)))
+
+
+def _k_group(k: int) -> str:
+    return f"{TRUE_K + 1}-8" if k > TRUE_K else str(k)
 
 
 def diff_ci(a, b) -> tuple[float, float, float]:
@@ -112,7 +121,38 @@ def build_claims(ctx: Context, pv: dict) -> list[dict]:
                 d, lo, hi = diff_ci(a, b)
                 row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, 1.0))
             rows.append(row)
+    runs, protocol = ctx.contexts_runs(NAVIGATION)
+    if not runs.empty:
+        runs = runs.assign(K_group=[_k_group(int(k)) if k == k else ""
+                                    for k in runs["num_contexts"]])
+    t3 = pv.get("table3", {})
+    for env in NAVIGATION:
+        for a_k, b_k in K_PAIRS:
+            a, _ = _values(runs, "R_bar_ave", env=env, K_group=a_k) if not runs.empty \
+                else ([], [])
+            b, _ = _values(runs, "R_bar_ave", env=env, K_group=b_k) if not runs.empty \
+                else ([], [])
+            pa, pb = (_paper_k_mean(t3, g, env) for g in (a_k, b_k))
+            pd_ = None if pa is None or pb is None else pa - pb
+            row = {"claim": "R̄_ave against the number of contexts K_T (Table III)",
+                   "metric": "R_bar_ave", "better": "max", "env": env, "a": f"K_T {a_k}",
+                   "b": f"K_T {b_k}", "protocol": protocol, "n_a": len(a), "n_b": len(b),
+                   "paper_diff": pd_}
+            if not a or not b:
+                row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
+            else:
+                d, lo, hi = diff_ci(a, b)
+                want = np.sign(pd_) if pd_ else 1.0
+                row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, want))
+            rows.append(row)
     return rows
+
+
+def _paper_k_mean(t3: dict, group: str, env: str) -> float | None:
+    """The paper's Table III mean for one K_T, or the mean of its printed rows above TRUE_K."""
+    ks = range(TRUE_K + 1, 9) if group.endswith("-8") else [int(group)]
+    vals = [v[0] for k in ks if (v := t3.get(str(k), {}).get(env)) is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def _label(k: str) -> str:
@@ -134,7 +174,10 @@ def to_markdown(rows: list[dict]) -> str:
            "excludes 0 on the paper's side (where the paper prints no value, e.g. the Oracle's "
            "forgetting: on DaCoRL's better side; for Fig. 7, the paper's ordering nearest-head "
            "> random-head > random); *opposite*: it excludes 0 on the other side; *unresolved*: "
-           f"it contains 0. Protocol `{'`, `'.join(protocols)}`; n = runs per side.", ""]
+           f"it contains 0. Protocol `{'`, `'.join(protocols)}`; n = runs per side. Table III's "
+           "groups are the K_T each DaCoRL run ended with, at any alpha; K_T 5-8 pools the runs "
+           "that ended above the 4 generating clusters (the paper: the mean of its rows 5-8).",
+           ""]
     for claim in dict.fromkeys(r["claim"] for r in rows):
         mine = [r for r in rows if r["claim"] == claim]
         better = "higher" if mine[0]["better"] == "max" else "lower"

@@ -114,6 +114,14 @@ class DetectionStudy:
         self.param_index = np.argsort(seq.perm)[fam.raw_obs_dim:]
         self._k: dict[int, int] = {}
 
+    def with_sigma(self, sigma: float) -> DetectionStudy:
+        """The same features under another CRP sigma (features do not depend on it)."""
+        import copy
+
+        st = copy.copy(self)
+        st.sigma, st._k = float(sigma), {}
+        return st
+
     def detect(self, alpha: float) -> Detection:
         from dacorl.context import CRPContextDetector
 
@@ -232,7 +240,7 @@ SELECTION_TASKS_SEED = 1
 
 def sigma_selection(env_defaults: dict[str, dict], sigmas=SIGMA_GRID,
                     tasks_seed: int = SELECTION_TASKS_SEED, seeds=SEEDS) -> list[dict]:
-    """The rule behind each navigation env's ``context.sigma``, by context detection alone.
+    """The rule behind each env's ``context.sigma``, by context detection alone.
 
     On the selection task sequence ``tasks_seed`` (not the tables' sequence), for each sigma:
     the mean over learning seeds of the width of the alpha interval (0.001 grid) that gives
@@ -246,18 +254,15 @@ def sigma_selection(env_defaults: dict[str, dict], sigmas=SIGMA_GRID,
 
     rows = []
     for env, d in env_defaults.items():
-        if d["env"].get("family") != "navigation":
-            continue
         alpha = float(d["context"]["alpha"])
+        dd = copy.deepcopy(d)
+        dd["tasks"]["seed"] = tasks_seed
+        studies = [DetectionStudy(dd, s) for s in seeds]  # features once per learning seed
+        k_true = len(set(studies[0].labels.tolist()))
         for sigma in sigmas:
-            dd = copy.deepcopy(d)
-            dd["tasks"]["seed"], dd["context"]["sigma"] = tasks_seed, sigma
             widths, ks, aris = [], [], []
-            for s in seeds:
-                st = DetectionStudy(dd, s)
-                k_true = len(set(st.labels.tolist()))
-                iv = st.intervals(k_max=k_true)
-                lo_hi = iv.get(k_true)
+            for st in (s.with_sigma(sigma) for s in studies):
+                lo_hi = st.intervals(k_max=k_true).get(k_true)
                 widths.append(0.0 if lo_hi is None else round(lo_hi[1] - lo_hi[0] + ALPHA_STEP, 6))
                 det = st.detect(alpha)
                 ks.append(det.num_contexts)

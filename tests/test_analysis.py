@@ -273,6 +273,23 @@ def test_bisection_finds_the_full_grid_intervals(cache_dir):
         assert fast[a][1] < fast[b][0]
 
 
+def test_a_study_under_another_sigma_equals_a_fresh_one(cache_dir):
+    import copy
+
+    defaults = detection_results(list(ENVS), cache_dir)["defaults"]
+    d = copy.deepcopy(defaults["navigation_type1"])
+    base = DetectionStudy(d, 1)
+    d["context"]["sigma"] = 0.15
+    fresh = DetectionStudy(d, 1)
+    moved = base.with_sigma(0.15)
+    assert moved.sigma == 0.15 and base.sigma == 0.25  # the copy leaves the original as it was
+    for alpha in (0.1, 0.5, 0.9):
+        assert moved.detect(alpha).assignments.tolist() == \
+            fresh.detect(alpha).assignments.tolist()
+    # the smaller sigma opens more contexts than the original at the same alpha
+    assert moved.detect(0.5).num_contexts > base.detect(0.5).num_contexts
+
+
 # -- statistics and figures -------------------------------------------------------------------
 def test_cell_statistics():
     c = make_cell([3.0, 1.0, float("nan"), 2.0], [2, 0, 5, 1], [False, True, False, False],

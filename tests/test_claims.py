@@ -30,7 +30,7 @@ def test_difference_interval_and_verdicts():
 def _runs(rows):
     base = {"tasks_seed": 0, "protocol": "quick", "head_init": "nearest_head", "alpha": 0.5,
             "partial": False, "forgetting": 0.0, "initial_performance": 0.0,
-            "generalization": 0.0, "train_return_first100": 0.0}
+            "generalization": 0.0, "train_return_first100": 0.0, "num_contexts": 4}
     return pd.DataFrame([{**base, **r} for r in rows])
 
 
@@ -56,3 +56,32 @@ def test_claims_compare_dacorl_with_each_rival_on_the_main_runs():
     oracle = got[("R_bar_ave", "navigation_type1", "oracle")]
     assert oracle["verdict"] == "opposite"  # the paper has DaCoRL above its Oracle
     assert got[("R_bar_ave", "navigation_type2", "naive")]["verdict"] == "missing"
+
+
+def test_table3_claims_group_runs_by_the_k_they_ended_with():
+    rows = []
+    for s in range(3):  # K_T 1 at a small alpha, 4 at the default, 6 and 7 pooled as "5-8"
+        rows.append({"path": f"k1{s}", "env": "navigation_type1", "method": "dacorl",
+                     "seed": s, "alpha": 0.0, "num_contexts": 1, "R_bar_ave": -30.0 - s})
+        rows.append({"path": f"k4{s}", "env": "navigation_type1", "method": "dacorl",
+                     "seed": s, "alpha": 0.5, "num_contexts": 4, "R_bar_ave": -15.0 - s / 100})
+        rows.append({"path": f"k6{s}", "env": "navigation_type1", "method": "dacorl",
+                     "seed": s, "alpha": 0.8, "num_contexts": 6 + s % 2,
+                     "R_bar_ave": -15.5 - s / 100})
+    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
+    ctx = Context(runs=_runs(rows), defaults=defaults, intervals={})
+    pv = {"table3": {"1": {"navigation_type1": [-22.86, 1.1]},
+                     "4": {"navigation_type1": [-12.89, 0.3]},
+                     "5": {"navigation_type1": [-11.93, 0.43]},
+                     "8": {"navigation_type1": [-11.48, 0.19]}}}
+    got = {(r["env"], r["a"], r["b"]): r for r in build_claims(ctx, pv)
+           if r["claim"].endswith("(Table III)")}
+    rise = got[("navigation_type1", "K_T 4", "K_T 1")]
+    assert rise["diff"] == pytest.approx(15.99) and rise["verdict"] == "holds"
+    assert rise["paper_diff"] == pytest.approx(-12.89 + 22.86)
+    beyond = got[("navigation_type1", "K_T 5-8", "K_T 4")]
+    assert beyond["n_a"] == 3 and beyond["diff"] == pytest.approx(-0.5)
+    # the paper's 5-8 is the mean of its printed rows above 4 (here 5 and 8)
+    assert beyond["paper_diff"] == pytest.approx((-11.93 - 11.48) / 2 + 12.89)
+    assert beyond["verdict"] == "opposite"  # ours is below K_T 4 on every resample
+    assert got[("navigation_type1", "K_T 4", "K_T 2")]["verdict"] == "missing"

@@ -13,10 +13,11 @@ env:
 tasks:
   min_center_distance: 0.15   # normalised units: 4 centres of a 1-D parameter must fit in [0, 1]
 
-# sigma calibrated on the random-policy features of tasks.seed=0 (cluster_std 0.05, clusters
-# 12/12/12/14) so that alpha 0.5 finds about the 4 generating clusters:
-# K_T at alpha 0.5 for learning seeds 0-4: 4, 4, 4, 5, 4 (ARI 0.58).
-# See README "Choices".
+# sigma by the detection-only rule on the selection sequence tasks.seed=1 (the tables use
+# tasks.seed=0): the widest alpha interval giving K_T = 4 generating clusters, mean over
+# learning seeds 0-4 (python -m analysis sigmas). K_T at alpha 0.5 there:
+# 4, 4, 4, 5, 4 (ARI 0.67).
+# (Until 2026-12-13: 0.25, set on tasks.seed=0.) See README "Choices".
 context:
-  sigma: 0.25
+  sigma: 0.3
   alpha: 0.5
