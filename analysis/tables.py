@@ -263,11 +263,14 @@ def _text(t: Table, cell, tex: bool, bold: bool = False) -> str:
         s = s.replace(",", "{,}") if tex and s != "-" else s
         s = ("$-$" if s == "-" else f"${s}$") if tex else s
     elif tex:
-        body = f"{_num(cell.mean)}\\pm{_num(cell.std)}"
+        # one seed has no spread to print: say n = 1 rather than a std of 0
+        body = f"{_num(cell.mean)}\\pm{_num(cell.std)}" if cell.n > 1 else _num(cell.mean)
         s = f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
+        s += " ($n{=}1$)" if cell.n == 1 else ""
     else:
-        s = f"{_num(cell.mean)} ± {_num(cell.std)}"
+        s = f"{_num(cell.mean)} ± {_num(cell.std)}" if cell.n > 1 else _num(cell.mean)
         s = f"**{s}**" if bold else s
+        s += " (n=1)" if cell.n == 1 else ""
     if cell.partial:
         s += "$^\\dagger$" if tex else " †"
     return s

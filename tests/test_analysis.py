@@ -302,6 +302,15 @@ def test_cell_statistics():
     assert Cell((4.0,), (0,)).ci95() == (4.0, 4.0)
 
 
+def test_a_one_seed_cell_prints_n_not_a_zero_std():
+    from analysis.tables import Table, _text
+
+    t = Table(2, "c", "l", "Task", [], [], {}, {}, "quick")
+    assert _text(t, Cell((4.0,), (0,)), tex=False) == "4.00 (n=1)"
+    assert _text(t, Cell((4.0,), (0,)), tex=True, bold=True) == "$\\mathbf{4.00}$ ($n{=}1$)"
+    assert _text(t, Cell((3.0, 5.0), (0, 1)), tex=False) == "4.00 ± 1.00"
+
+
 def test_figures_are_written(tmp_path, cache_dir):
     out = tmp_path / "figs"
     assert analysis_main(["figures", "--runs", str(RUNS), "--out", str(out), "--cache",
