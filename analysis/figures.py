@@ -144,7 +144,8 @@ def fig7(ctx: Context, rs: RunSet, out: Path) -> list[Path]:
                 continue
             # per run: the average over all tasks at each within-task iteration
             per_run = t.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
-            _band(ax, per_run, "iteration", "train_return", HEAD_INIT_LABELS[h],
+            n = per_run["path"].nunique()  # seeds differ by head init when time was short
+            _band(ax, per_run, "iteration", "train_return", f"{HEAD_INIT_LABELS[h]} (n={n})",
                   HEAD_INIT_COLORS[h])
         if not ax.get_lines():
             _no_data(ax)

@@ -79,6 +79,13 @@ class Context:
         r = self._base(envs)
         if not r.empty:
             r = r[(r["method"] == "dacorl") & (r["head_init"] == DEFAULT_HEAD_INIT)]
+            # alphas that form the same contexts run the same computation (alpha acts only
+            # through the assignments): such runs are one experiment and count once, the
+            # lowest alpha's kept. Identical results to the last bit identify them.
+            same = ["env", "seed", "protocol", "tasks_seed", "num_tasks", "num_contexts",
+                    "R_bar_ave", "forgetting", "ari"]
+            same = [c for c in same if c in r.columns]
+            r = r.sort_values(["alpha", "path"]).drop_duplicates(same).sort_index()
         p = self.pick_protocol(r)
         return (r[r["protocol"] == p] if not r.empty else r), p
 

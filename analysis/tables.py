@@ -140,8 +140,9 @@ def table3(ctx: Context, pv: dict) -> Table:
               metric="R_bar_ave")
     t.notes.append("Rows are the K_T each run ended with (its summary's num_contexts), so runs "
                    "of one alpha may fall in different rows: exploration noise differs by "
-                   "learning seed. '-': no alpha in [0, 1] gives that K_T on any of seeds 0-4 "
-                   "(Table VII).")
+                   "learning seed. Runs of different alphas that formed the same contexts are "
+                   "the same computation and count once. '-': no alpha in [0, 1] gives that K_T "
+                   "on any of seeds 0-4 (Table VII).")
     return t
 
 

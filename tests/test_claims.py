@@ -85,3 +85,17 @@ def test_table3_claims_group_runs_by_the_k_they_ended_with():
     assert beyond["paper_diff"] == pytest.approx((-11.93 - 11.48) / 2 + 12.89)
     assert beyond["verdict"] == "opposite"  # ours is below K_T 4 on every resample
     assert got[("navigation_type1", "K_T 4", "K_T 2")]["verdict"] == "missing"
+
+
+def test_alphas_that_formed_the_same_contexts_count_once():
+    # seed 0 at three alphas that all ended with K_T 8 and the same result: one experiment
+    rows = [{"path": f"a{a}", "env": "navigation_type1", "method": "dacorl", "seed": 0,
+             "alpha": a, "num_contexts": 8, "R_bar_ave": -17.82} for a in (0.804, 0.772, 0.778)]
+    rows.append({"path": "b", "env": "navigation_type1", "method": "dacorl", "seed": 1,
+                 "alpha": 0.772, "num_contexts": 8, "R_bar_ave": -17.82})  # another seed
+    rows.append({"path": "c", "env": "navigation_type1", "method": "dacorl", "seed": 0,
+                 "alpha": 0.9, "num_contexts": 8, "R_bar_ave": -18.0})  # other contexts
+    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
+    runs, _ = Context(runs=_runs(rows), defaults=defaults, intervals={}).contexts_runs(
+        ["navigation_type1"])
+    assert sorted(runs["path"]) == ["a0.772", "b", "c"]
