@@ -67,6 +67,10 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
         lines.append(f"{len(rs.duplicates)} run(s) repeat the config of another and were "
                      "counted once:")
         lines += [f"  {a} (same as {b})" for a, b in rs.duplicates]
+    if rs is not None and rs.unreadable:
+        lines.append(f"{len(rs.unreadable)} run directory(ies) hold no config yet (just "
+                     "started) and were skipped:")
+        lines += [f"  {p}" for p in rs.unreadable]
     if not ctx.runs.empty and ctx.runs["partial"].any():
         p = ctx.runs[ctx.runs["partial"]]
         lines.append(f"{len(p)} partial run(s), used up to what they hold (flagged with †):")
@@ -160,7 +164,9 @@ def main(argv: list[str] | None = None) -> int:
         left = len(rs.runs) - json.loads(files[-1].read_text())["runs"]
         print(f"{len(rs.runs) - left} run(s) from {runs} exported to {out}"
               + (f"; {left} partial run(s) left out (--include-partial keeps them)"
-                 if left else ""))
+                 if left else "")
+              + (f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, "
+                 "skipped" if rs.unreadable else ""))
         return 0
 
     rs, ctx = _context(args, out)

@@ -104,6 +104,10 @@ def _config_from_summary(s: dict) -> dict:
             "context": {"alpha": s.get("alpha"), "sigma": s.get("sigma")}}
 
 
+class UnreadableRun(ValueError):
+    """A run directory with neither a config in its MCAP nor a summary."""
+
+
 def parse_run(run_dir: Path, rel: str) -> RunRecord:
     """Parse one run directory (no cache)."""
     mcap_path, sum_path = run_dir / MCAP_NAME, run_dir / SUMMARY_NAME
@@ -127,7 +131,8 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
     elif summary is not None:
         config = _config_from_summary(summary)
     else:
-        raise ValueError(f"{rel}: neither a readable config in {MCAP_NAME} nor {SUMMARY_NAME}")
+        raise UnreadableRun(f"{rel}: neither a readable config in {MCAP_NAME} nor "
+                            f"{SUMMARY_NAME}")
     tests, train, periods = topics.get("/test", []), topics.get("/train", []), \
         topics.get("/period", [])
     if not tests and summary is not None and not mcap_path.exists():
@@ -303,6 +308,8 @@ class RunSet:
     records: list[RunRecord]
     duplicates: list[tuple[str, str]]  # (path left out, path kept): same config twice
     runs: pd.DataFrame
+    #: run directories that hold no config yet (a run that has just started) or a damaged one
+    unreadable: list[str] = field(default_factory=list)
 
     def curves(self) -> pd.DataFrame:
         """R_ave per test: one row per (run, test)."""
@@ -357,10 +364,15 @@ def load_runs(root: str | os.PathLike, cache_dir: str | os.PathLike | None = Non
     root = Path(root)
     cache = RunCache(None if cache_dir is None else Path(cache_dir))
     kept: dict[str, RunRecord] = {}
-    duplicates = []
+    duplicates, unreadable = [], []
     for d in discover(root, exclude):
         rel = d.relative_to(root).as_posix() if d != root else "."
-        rec = cache.get(d, rel)
+        try:
+            rec = cache.get(d, rel)
+        except UnreadableRun:
+            # a sweep that is running: a run this young has recorded nothing to analyse yet
+            unreadable.append(rel)
+            continue
         prev = kept.get(rec.identity)
         if prev is None:
             kept[rec.identity] = rec
@@ -385,4 +397,5 @@ def load_runs(root: str | os.PathLike, cache_dir: str | os.PathLike | None = Non
         row["status"] = "; ".join(notes) if notes else "complete"
         rows.append(row)
     runs = pd.DataFrame(rows) if rows else pd.DataFrame(columns=[*ID_COLUMNS, "R_bar_ave"])
-    return RunSet(root=root, records=records, duplicates=sorted(duplicates), runs=runs)
+    return RunSet(root=root, records=records, duplicates=sorted(duplicates), runs=runs,
+                  unreadable=unreadable)

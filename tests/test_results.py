@@ -124,3 +124,22 @@ def test_the_committed_report_quotes_the_published_tables():
 
     assert REPORT.is_file()
     assert main(check=True) == 0
+
+
+def test_a_run_that_has_just_started_is_skipped_not_fatal(tmp_path, capsys):
+    """Exporting while a sweep runs: a run directory whose MCAP holds no config yet is
+    listed and skipped; the finished runs beside it are exported."""
+    import shutil
+
+    done = "table1_navigation/smoke/navigation_type1/dacorl/seed0"
+    shutil.copytree(RUNS / done, tmp_path / "runs" / done)
+    young = tmp_path / "runs" / "table1_navigation/smoke/navigation_type1/naive/seed0"
+    young.mkdir(parents=True)
+    (young / "metrics.mcap").write_bytes(b"")  # opened by the writer, nothing flushed yet
+    rs = load_runs(tmp_path / "runs")
+    assert rs.unreadable == ["table1_navigation/smoke/navigation_type1/naive/seed0"]
+    assert list(rs.runs["path"]) == [done]
+    assert analysis_main(["export", "--runs", str(tmp_path / "runs"), "--out",
+                          str(tmp_path / "results"), "--no-cache"]) == 0
+    assert "1 run(s) just started" in capsys.readouterr().out
+    assert load_results(tmp_path / "results").runs["path"].tolist() == [done]
