@@ -64,17 +64,33 @@ def verdict(lo: float, hi: float, paper_sign: float) -> str:
     return "unresolved"
 
 
-def _values(runs: pd.DataFrame, metric: str, **eq) -> tuple[list[float], list[int]]:
+def _values(runs: pd.DataFrame, metric: str, **eq) -> list[float]:
+    """The metric's values over the runs matching every ``key=value`` (none without runs)."""
+    if runs.empty:
+        return []
     r = runs
     for k, v in eq.items():
         r = r[r[k] == v]
-    r = r[~r[metric].isna()]
-    return r[metric].tolist(), sorted(int(s) for s in r["seed"])
+    return r.loc[~r[metric].isna(), metric].tolist()
 
 
 def _paper_mean(pv: dict, table: str, row: str, env: str) -> float | None:
     v = pv.get(table, {}).get(row, {}).get(env)
     return None if v is None else float(v[0] if isinstance(v, list) else v)
+
+
+def _compare(va: list[float], vb: list[float], want: float, **row) -> dict:
+    """One claim row: ``row``'s fields, n per side, and the difference va - vb with its
+    interval and verdict (``want``: the sign the claim expects), or *missing*."""
+    row.update(n_a=len(va), n_b=len(vb))
+    if not va or not vb:
+        return {**row, "diff": math.nan, "lo": math.nan, "hi": math.nan, "verdict": "missing"}
+    d, lo, hi = diff_ci(va, vb)
+    return {**row, "diff": d, "lo": lo, "hi": hi, "verdict": verdict(lo, hi, want)}
+
+
+def _paper_diff(pa: float | None, pb: float | None) -> float | None:
+    return None if pa is None or pb is None else pa - pb
 
 
 def build_claims(ctx: Context, pv: dict) -> list[dict]:
@@ -85,42 +101,24 @@ def build_claims(ctx: Context, pv: dict) -> list[dict]:
         sign = 1.0 if better == "max" else -1.0
         table = tables.get("navigation", tables.get("any"))
         for env in envs:
-            a, sa = _values(runs, metric, env=env, method="dacorl") if not runs.empty \
-                else ([], [])
+            a = _values(runs, metric, env=env, method="dacorl")
             for rival in RIVALS:
-                b, sb = _values(runs, metric, env=env, method=rival) if not runs.empty \
-                    else ([], [])
-                pa, pb = _paper_mean(pv, table, "dacorl", env), _paper_mean(pv, table, rival,
-                                                                             env)
-                pd_ = None if pa is None or pb is None else pa - pb
-                row = {"claim": what, "metric": metric, "better": better, "env": env,
-                       "a": "dacorl", "b": rival, "protocol": protocol,
-                       "n_a": len(a), "n_b": len(b), "paper_diff": pd_}
-                if not a or not b:
-                    row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
-                else:
-                    d, lo, hi = diff_ci(a, b)
-                    # the paper's side: its sign, else "DaCoRL better" for the rivals
-                    want = (np.sign(pd_) if pd_ else sign) * 1.0
-                    row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, want))
-                rows.append(row)
+                pd_ = _paper_diff(_paper_mean(pv, table, "dacorl", env),
+                                  _paper_mean(pv, table, rival, env))
+                # the paper's side: its sign, else "DaCoRL better" for the rivals
+                want = float(np.sign(pd_)) if pd_ else sign
+                rows.append(_compare(a, _values(runs, metric, env=env, method=rival), want,
+                                     claim=what, metric=metric, better=better, env=env,
+                                     a="dacorl", b=rival, protocol=protocol, paper_diff=pd_))
     runs, protocol = ctx.head_init_runs(NAVIGATION)
     for env in NAVIGATION:
         for a_h, b_h in HEAD_INIT_PAIRS:
-            a, _ = _values(runs, "train_return_first100", env=env, head_init=a_h) \
-                if not runs.empty else ([], [])
-            b, _ = _values(runs, "train_return_first100", env=env, head_init=b_h) \
-                if not runs.empty else ([], [])
-            row = {"claim": "mean training return, first 100 iterations of each task (Fig. 7)",
-                   "metric": "train_return_first100", "better": "max", "env": env, "a": a_h,
-                   "b": b_h, "protocol": protocol, "n_a": len(a), "n_b": len(b),
-                   "paper_diff": None}
-            if not a or not b:
-                row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
-            else:
-                d, lo, hi = diff_ci(a, b)
-                row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, 1.0))
-            rows.append(row)
+            rows.append(_compare(
+                _values(runs, "train_return_first100", env=env, head_init=a_h),
+                _values(runs, "train_return_first100", env=env, head_init=b_h), 1.0,
+                claim="mean training return, first 100 iterations of each task (Fig. 7)",
+                metric="train_return_first100", better="max", env=env, a=a_h, b=b_h,
+                protocol=protocol, paper_diff=None))
     runs, protocol = ctx.contexts_runs(NAVIGATION)
     if not runs.empty:
         runs = runs.assign(K_group=[_k_group(int(k)) if k == k else ""
@@ -128,23 +126,14 @@ def build_claims(ctx: Context, pv: dict) -> list[dict]:
     t3 = pv.get("table3", {})
     for env in NAVIGATION:
         for a_k, b_k in K_PAIRS:
-            a, _ = _values(runs, "R_bar_ave", env=env, K_group=a_k) if not runs.empty \
-                else ([], [])
-            b, _ = _values(runs, "R_bar_ave", env=env, K_group=b_k) if not runs.empty \
-                else ([], [])
-            pa, pb = (_paper_k_mean(t3, g, env) for g in (a_k, b_k))
-            pd_ = None if pa is None or pb is None else pa - pb
-            row = {"claim": "R̄_ave against the number of contexts K_T (Table III)",
-                   "metric": "R_bar_ave", "better": "max", "env": env, "a": f"K_T {a_k}",
-                   "b": f"K_T {b_k}", "protocol": protocol, "n_a": len(a), "n_b": len(b),
-                   "paper_diff": pd_}
-            if not a or not b:
-                row.update(diff=math.nan, lo=math.nan, hi=math.nan, verdict="missing")
-            else:
-                d, lo, hi = diff_ci(a, b)
-                want = np.sign(pd_) if pd_ else 1.0
-                row.update(diff=d, lo=lo, hi=hi, verdict=verdict(lo, hi, want))
-            rows.append(row)
+            pd_ = _paper_diff(_paper_k_mean(t3, a_k, env), _paper_k_mean(t3, b_k, env))
+            rows.append(_compare(
+                _values(runs, "R_bar_ave", env=env, K_group=a_k),
+                _values(runs, "R_bar_ave", env=env, K_group=b_k),
+                float(np.sign(pd_)) if pd_ else 1.0,
+                claim="R̄_ave against the number of contexts K_T (Table III)",
+                metric="R_bar_ave", better="max", env=env, a=f"K_T {a_k}", b=f"K_T {b_k}",
+                protocol=protocol, paper_diff=pd_))
     return rows
 
 
