@@ -59,5 +59,53 @@ bench: setup
 lint: setup
 	$(VENV)/bin/ruff check .
 
+# Mutation testing (docs/mutation.md): mutmut 3 mutates the learning-signal modules listed in
+# pyproject's [tool.mutmut] and runs, for each mutant, the fast unit tests that reach it; then
+# prints the kill rate per module. Not part of `make test` (about 10 minutes here on one core).
+# MUTATION_JOBS workers (one: the machine is shared); ARGS picks mutants, e.g.
+# ARGS='"dacorl.policy.*"'. Results stay in mutants/ (`.venv/bin/mutmut browse` to inspect).
+MUTATION_JOBS ?= 1
+MUTATION_STAMP := $(VENV)/.mutation-stamp
+
+$(MUTATION_STAMP): $(STAMP)
+	$(PY) -m pip install -q -e '.[dev,mutation]'
+	touch $(MUTATION_STAMP)
+
+define MUTATION_REPORT
+import collections, json, pathlib
+from mutmut.stats import status_by_exit_code as status
+detected = {"killed", "timeout", "caught by type check"}
+rows = collections.defaultdict(lambda: [0, 0, []])
+for meta in sorted(pathlib.Path("mutants").rglob("*.py.meta")):
+    module = str(meta.relative_to("mutants"))[: -len(".meta")]
+    for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+        if code is None:  # not run: outside the ARGS selection
+            continue
+        row = rows[module]
+        row[1] += 1
+        if status[code] in detected:
+            row[0] += 1
+        else:
+            row[2].append(f"{name}: {status[code]}")
+k_all, n_all = sum(r[0] for r in rows.values()), sum(r[1] for r in rows.values())
+print(f"\n{'module':30} {'killed':>7} {'mutants':>8} {'rate':>7}")
+for module, (k, n, _) in sorted(rows.items()):
+    print(f"{module:30} {k:7d} {n:8d} {100 * k / n:6.1f}%")
+print(f"{'all':30} {k_all:7d} {n_all:8d} {100 * k_all / max(n_all, 1):6.1f}%")
+left = [s for r in rows.values() for s in r[2]]
+print(f"\n{len(left)} not killed (reasons in docs/mutation.md):")
+print("\n".join("  " + s for s in left))
+endef
+export MUTATION_REPORT
+
+mutation: $(MUTATION_STAMP)
+	rm -rf mutants && mkdir mutants
+	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \
+	  $(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(ARGS) > mutants/run.log 2>&1 \
+	  || (tail -c 3000 mutants/run.log; exit 1)
+	@$(PY) -c "$$MUTATION_REPORT"
+
+.PHONY: mutation
+
 clean:
 	rm -rf $(VENV) $(SCALE_VENV) .pytest_cache

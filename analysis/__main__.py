@@ -99,6 +99,14 @@ def main(argv: list[str] | None = None) -> int:
                                        "analysis/REPORT.md up to date with analysis/results")
         ap_r.add_argument("--check", action="store_true", help="only check; exit 1 if stale")
         return report_main(check=ap_r.parse_args(argv[1:]).check)
+    if argv[:1] == ["lambdas"]:  # python -m analysis lambdas RUNS_DIR: the kd_lambda rule
+        from analysis.sensitivity import kd_lambda_rule
+
+        ap_l = argparse.ArgumentParser(prog="python -m analysis lambdas")
+        ap_l.add_argument("runs", help="the select_kd_lambda sweep directory")
+        text, _ = kd_lambda_rule(load_runs(ap_l.parse_args(argv[1:]).runs).runs)
+        print(text, end="")
+        return 0
     if argv[:1] == ["status"]:  # python -m analysis status SWEEP_DIR
         from analysis.status import main as status_main
 
@@ -111,9 +119,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
                          "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
                          "sweeps (conf/experiment/table3_contexts_type*.yaml); sigmas: the "
-                         "detection study that chooses each navigation env's context.sigma "
-                         "(sigma_selection.{md,json}); export: the compact results of the "
-                         "finished runs (default --out analysis/results)")
+                         "blind rule that chooses each env's context.sigma and context.alpha "
+                         "on tasks.seed=1, checked on tasks.seed 1, 0, 2 "
+                         "(sigma_selection.{md,json}; docs/hyperparameters.md); export: the "
+                         "compact results of the finished runs (default --out "
+                         "analysis/results)")
     ap.add_argument("--runs", default=None, help="tree of run directories, or a results "
                     "directory (default: outputs, or the committed analysis/results when "
                     "outputs holds no runs)")
@@ -131,27 +141,39 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     if args.command == "alphas":
+        # per K_T: among the alphas of the log grid giving it on the most learning seeds, the
+        # one nearest the log-middle of seed 0's range (analysis.detection.choose_alpha)
         _, ctx = _context(args, out, need_runs=False)
         for env in NAVIGATION:
             iv = ctx.intervals.get(env, {})
             alphas = [choose_alpha(iv, k) for k in K_VALUES]
+            for k, a in zip(K_VALUES, alphas, strict=True):
+                if a is None:
+                    print(f"  {env} K_T={k}: no alpha on the grid gives it on any seed")
+                    continue
+                hits = [s for s, v in sorted(iv.items(), key=lambda x: int(x[0]))
+                        if str(k) in v and v[str(k)][0] <= a <= v[str(k)][1]]
+                r0 = iv.get("0", {}).get(str(k))
+                r0 = "-" if r0 is None else f"[{r0[0]:g}, {r0[1]:g}]"
+                print(f"  {env} K_T={k}: alpha {a:g} (K_T={k} on seeds {','.join(hits)}; "
+                      f"seed 0 range {r0})")
             ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
             vals = ",".join(f"{a:g}" for a in alphas if a is not None)
             print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
         return 0
 
     if args.command == "sigmas":
-        from analysis.detection import (
-            compose_env_defaults,
-            sigma_selection,
-            sigma_selection_markdown,
-        )
+        from analysis.detection import compose_env_defaults
+        from analysis.select import blind_selection, blind_selection_markdown
 
-        rows = sigma_selection(compose_env_defaults(list(ENVS)))
+        cache = None if args.no_cache else Path(args.cache or out / ".cache")
+        rows = blind_selection(compose_env_defaults(list(ENVS)), cache_dir=cache)
         (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
-        md = sigma_selection_markdown(rows)
+        md = "# Choosing context.sigma and context.alpha blind\n\n" + \
+            blind_selection_markdown(rows)
         (out / "sigma_selection.md").write_text(md)
         print(md)
+        print(f"({time.perf_counter() - t0:.0f} s)")
         return 0
 
     if args.command == "export":
@@ -160,11 +182,15 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--runs: {runs} is not a tree of run directories")
         cache = None if args.no_cache else Path(args.cache or runs / ".cache")
         rs = load_runs(runs, cache_dir=cache, exclude=[out])
-        files = export(rs, out, include_partial=args.include_partial)
-        left = len(rs.runs) - json.loads(files[-1].read_text())["runs"]
-        print(f"{len(rs.runs) - left} run(s) from {runs} exported to {out}"
-              + (f"; {left} partial run(s) left out (--include-partial keeps them)"
-                 if left else "")
+        ex = export(rs, out, include_partial=args.include_partial)
+        for path, why in ex.refused:  # one line each: never published, never silently
+            print(f"refused: {runs / path}: {why}", file=sys.stderr)
+        print(f"{ex.added} run(s) from {runs} exported to {out}"
+              + (f", {ex.kept} already there kept" if ex.kept else "")
+              + (f"; {ex.partial} partial run(s) left out (--include-partial keeps them)"
+                 if ex.partial else "")
+              + (f"; {len(ex.refused)} refused (not from a clean commit on main)"
+                 if ex.refused else "")
               + (f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, "
                  "skipped" if rs.unreadable else ""))
         return 0

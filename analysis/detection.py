@@ -4,6 +4,10 @@ The runner explores each period's task with ``np.random.default_rng([seed, 2])``
 training on it; replaying exactly that here gives the very features (and so the very K_T) a
 DaCoRL run of learning seed ``seed`` sees, at any alpha, in well under a second.
 
+Alpha is studied on a log grid (:func:`log_grid`: alpha = 0, then 100 points per decade from
+1e-120 to 10), since at a sigma of the within-context scale K_T moves over decades of alpha;
+the paper's linear grid (0.001 steps in [0, 1], :func:`linear_grid`) is kept beside it.
+
 The env's default config (sigma, feature episodes, task sequence) comes from composing the
 Hydra config tree. Composing imports the whole platform (torch included), so the composed
 values and the detection results are cached under a key that changes when conf/ or the
@@ -16,6 +20,7 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +30,55 @@ CONF = REPO / "conf"
 #: sources whose change invalidates cached detection results
 _CODE = ("dacorl/context", "dacorl/tasks.py", "dacorl/envs/base.py", "dacorl/envs/navigation.py",
          "dacorl/rollout.py")
-ALPHA_STEP = 0.001  # the paper's resolution (Table VII: adjacent intervals 0.001 apart)
+#: the paper's alpha grid (Table VII: adjacent intervals 0.001 apart in [0, 1])
+ALPHA_STEP = 0.001
 ALPHA_MAX = 1.0
+#: ours: alpha = 0 and 10**(LOG_ALPHA_MIN + i / PER_DECADE) up to 10**LOG_ALPHA_MAX. At a
+#: sigma of the within-context scale the detector needs alphas far below the paper's grid
+#: (docs/hyperparameters.md), and K_T changes over decades of alpha, not over 0.001 steps.
+LOG_ALPHA_MIN = -120
+LOG_ALPHA_MAX = 1
+PER_DECADE = 100  # adjacent points a factor 10**0.01 = 1.023 apart
 SEEDS = (0, 1, 2, 3, 4)
-CACHE_VERSION = 1
+#: the task sequence hyperparameters are chosen on; the tables use the env default (0)
+SELECTION_TASKS_SEED = 1
+CACHE_VERSION = 2  # 2: intervals on the log-alpha grid, the linear grid's beside them
+#: the key of ``intervals`` holding the linear-grid intervals (env -> seed -> K -> [lo, hi])
+LINEAR = "linear"
+
+
+def _sig6(x: float) -> float:
+    """x to 6 significant digits: what a config file or a command-line override carries
+    (``f"{alpha:g}"``), so that a grid alpha given to a run is the very alpha studied here."""
+    return float(f"{x:.6g}")
+
+
+@lru_cache(maxsize=8)
+def log_grid(log_min: float = LOG_ALPHA_MIN, log_max: float = LOG_ALPHA_MAX,
+             per_decade: int = PER_DECADE) -> np.ndarray:
+    """alpha = 0 (always K_T = 1), then 10**e for e = log_min, log_min + 1/per_decade, ...,
+    log_max, each to 6 significant digits (still strictly increasing). Read-only."""
+    n = int(round((log_max - log_min) * per_decade))
+    pos = [_sig6(10.0 ** (log_min + i / per_decade)) for i in range(n + 1)]
+    grid = np.array([0.0, *pos])
+    grid.flags.writeable = False
+    return grid
+
+
+def linear_grid(alpha_max: float = ALPHA_MAX, step: float = ALPHA_STEP) -> np.ndarray:
+    """The paper's grid: 0, step, 2 step, ..., alpha_max."""
+    return np.round(np.arange(int(round(alpha_max / step)) + 1) * step, 6)
+
+
+def decades(lo: float, hi: float) -> float:
+    """Width of the alpha range [lo, hi] in decades, log10(hi / lo) between the lowest and the
+    highest grid point giving the K_T (0: one grid point; inf: the range reaches alpha = 0)."""
+    return float("inf") if lo <= 0 else float(np.log10(hi / lo))
+
+
+def grid_key() -> str:
+    return (f"log{LOG_ALPHA_MIN}:{LOG_ALPHA_MAX}x{PER_DECADE}"
+            f"-lin{ALPHA_STEP:g}:{ALPHA_MAX:g}")
 
 
 def _digest(paths: list[Path]) -> str:
@@ -112,7 +162,7 @@ class DetectionStudy:
         self.params, self.labels = seq.params[:n], seq.labels[:n]
         # where the task parameters sit in the (permuted) augmented observation
         self.param_index = np.argsort(seq.perm)[fam.raw_obs_dim:]
-        self._k: dict[int, int] = {}
+        self._k: dict[float, int] = {}  # alpha -> K_T
 
     def with_sigma(self, sigma: float) -> DetectionStudy:
         """The same features under another CRP sigma (features do not depend on it)."""
@@ -130,56 +180,66 @@ class DetectionStudy:
         mu = det.centroids
         return Detection(alpha, z, mu, self.params, self.labels, mu[:, self.param_index])
 
-    def k_at(self, i: int) -> int:
-        """K_T at alpha = i * ALPHA_STEP (memoised)."""
-        if i not in self._k:
-            self._k[i] = self.detect(round(i * ALPHA_STEP, 6)).num_contexts
-        return self._k[i]
+    def k_of(self, alpha: float) -> int:
+        """K_T at ``alpha`` (memoised)."""
+        alpha = float(alpha)
+        if alpha not in self._k:
+            self._k[alpha] = self.detect(alpha).num_contexts
+        return self._k[alpha]
 
-    def intervals(self, k_max: int = 8, alpha_max: float = ALPHA_MAX) -> dict[int, list[float]]:
-        """K -> [lowest, highest] alpha on the ALPHA_STEP grid in [0, alpha_max] giving K.
+    def intervals(self, k_max: int = 8, grid: np.ndarray | None = None) -> dict[int, list[float]]:
+        """K -> [lowest, highest] alpha of ``grid`` (default :func:`log_grid`) giving K_T = K,
+        for K <= k_max.
 
-        Bisection over the grid, assuming K_T non-decreasing in alpha (a larger alpha makes a
-        new context likelier at every step; observed on every env and seed tried, and checked
-        against the full grid in the tests): only the transition points are evaluated.
+        Bisection over the grid points, assuming K_T non-decreasing in alpha up to k_max (a
+        larger alpha makes a new context likelier at every step): only the transition points
+        are evaluated. Checked against every point of the log grid on navigation Types I-III,
+        learning seeds 0-4 (equal everywhere; K_T itself dips by one at a few alphas, only
+        where it is above 15), and in the tests.
         """
-        n = int(round(alpha_max / ALPHA_STEP))
-        out: dict[int, list[float]] = {}
+        grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
+        out: dict[int, list[int]] = {}
+
+        def add(k: int, i: int, j: int) -> None:
+            if k <= k_max:
+                lo, hi = out.setdefault(k, [i, j])
+                out[k] = [min(lo, i), max(hi, j)]
 
         def mark(i: int, j: int) -> None:
-            # grid points i..j inclusive have K between k_at(i) and k_at(j)
-            ki, kj = self.k_at(i), self.k_at(j)
+            # grid points i..j inclusive have K between k(i) and k(j)
+            ki, kj = self.k_of(grid[i]), self.k_of(grid[j])
             if ki > k_max:
                 return
             if ki == kj:
-                lo, hi = out.setdefault(ki, [i, j])
-                out[ki] = [min(lo, i), max(hi, j)]
-                return
-            if j - i == 1:
-                for k, p in ((ki, i), (kj, j)):
-                    if k <= k_max:
-                        lo, hi = out.setdefault(k, [p, p])
-                        out[k] = [min(lo, p), max(hi, p)]
-                return
-            mid = (i + j) // 2
-            mark(i, mid)
-            mark(mid, j)
+                add(ki, i, j)
+            elif j - i == 1:
+                add(ki, i, i)
+                add(kj, j, j)
+            else:
+                mid = (i + j) // 2
+                mark(i, mid)
+                mark(mid, j)
 
-        mark(0, n)
-        return {k: [round(lo * ALPHA_STEP, 6), round(hi * ALPHA_STEP, 6)]
-                for k, (lo, hi) in sorted(out.items())}
+        mark(0, len(grid) - 1)
+        return {k: [float(grid[lo]), float(grid[hi])] for k, (lo, hi) in sorted(out.items())}
 
     def intervals_full_grid(self, k_max: int = 8,
-                            alpha_max: float = ALPHA_MAX) -> dict[int, list[float]]:
-        """Same as :meth:`intervals` evaluating every grid point (no monotonicity assumed)."""
+                            grid: np.ndarray | None = None) -> dict[int, list[float]]:
+        """Same as :meth:`intervals` evaluating every grid point (no monotonicity assumed: a K
+        reached again after a larger one would widen its range over the other's)."""
+        grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
         out: dict[int, list[float]] = {}
-        for i in range(int(round(alpha_max / ALPHA_STEP)) + 1):
-            k = self.k_at(i)
+        for a in grid:
+            k = self.k_of(a)
             if k <= k_max:
-                lo, hi = out.setdefault(k, [i, i])
-                out[k] = [min(lo, i), max(hi, i)]
-        return {k: [round(lo * ALPHA_STEP, 6), round(hi * ALPHA_STEP, 6)]
-                for k, (lo, hi) in sorted(out.items())}
+                lo, hi = out.setdefault(k, [float(a), float(a)])
+                out[k] = [min(lo, float(a)), max(hi, float(a))]
+        return dict(sorted(out.items()))
+
+    def k_on_grid(self, grid: np.ndarray | None = None) -> np.ndarray:
+        """K_T at every point of ``grid`` (default :func:`log_grid`)."""
+        grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
+        return np.array([self.k_of(a) for a in grid])
 
 
 class _AttrDict(dict):
@@ -188,12 +248,17 @@ class _AttrDict(dict):
 
 def detection_results(envs: list[str], cache_dir: Path | None,
                       seeds: tuple[int, ...] = SEEDS) -> dict:
-    """Env defaults and alpha intervals per env and learning seed, cached by code and conf.
+    """Env defaults and alpha intervals per env and learning seed, cached by code, conf and
+    grids.
 
-    Returns ``{"defaults": {env: {...}}, "intervals": {env: {seed: {K: [lo, hi]}}}}``
-    (JSON-shaped: seeds and K as strings).
+    Returns ``{"defaults": {env: {...}}, "intervals": {env: {seed: {K: [lo, hi]}},
+    LINEAR: {env: {seed: {K: [lo, hi]}}}}}`` (JSON-shaped: seeds and K as strings): the
+    intervals on :func:`log_grid`, and under the key :data:`LINEAR` the same on the paper's
+    :func:`linear_grid`.
     """
-    key = f"{code_key()}-{'_'.join(envs)}-{'_'.join(map(str, seeds))}"
+    # this file too (not in code_key: select.py's feature cache needs no refresh for it)
+    key = (f"{code_key()}-{_digest([Path(__file__).resolve()])}-{grid_key()}-"
+           f"{'_'.join(envs)}-{'_'.join(map(str, seeds))}")
     file = None if cache_dir is None else Path(cache_dir) / f"detection-v{CACHE_VERSION}.json"
     if file is not None and file.exists():
         try:
@@ -204,11 +269,17 @@ def detection_results(envs: list[str], cache_dir: Path | None,
             pass
     defaults = compose_env_defaults(envs)
     intervals: dict[str, dict] = {}
+    linear: dict[str, dict] = {}
+    lin = linear_grid()
     for env, d in defaults.items():
         if d["env"].get("family") != "navigation":
             continue  # Table VII and Fig. 8 are navigation only
-        intervals[env] = {str(s): {str(k): v for k, v in
-                                   DetectionStudy(d, s).intervals().items()} for s in seeds}
+        studies = {s: DetectionStudy(d, s) for s in seeds}
+        intervals[env] = {str(s): {str(k): v for k, v in st.intervals().items()}
+                          for s, st in studies.items()}
+        linear[env] = {str(s): {str(k): v for k, v in st.intervals(grid=lin).items()}
+                       for s, st in studies.items()}
+    intervals[LINEAR] = linear
     out = {"key": key, "defaults": defaults, "intervals": intervals}
     if file is not None:
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -218,87 +289,28 @@ def detection_results(envs: list[str], cache_dir: Path | None,
     return out
 
 
-def choose_alpha(intervals_by_seed: dict[str, dict[str, list[float]]], k: int) -> float | None:
-    """An alpha giving K_T = k for as many learning seeds as possible (ties: the one nearest
-    the middle of seed 0's interval), or None when no seed reaches k in [0, ALPHA_MAX]."""
+def choose_alpha(intervals_by_seed: dict[str, dict[str, list[float]]], k: int,
+                 grid: np.ndarray | None = None) -> float | None:
+    """An alpha of ``grid`` (default :func:`log_grid`, the grid of the intervals) giving
+    K_T = k for as many learning seeds as possible; among those, the one nearest (in log
+    alpha) the log-middle of seed 0's interval (of the first seed reaching k if seed 0 does
+    not). None when no seed reaches k on the grid.
+
+    An interval from alpha = 0 (K_T = 1) has no log-middle: its nearest point is 0 itself,
+    which gives K_T = 1 on every seed.
+    """
     spans = [v[str(k)] for v in intervals_by_seed.values() if str(k) in v]
     if not spans:
         return None
-    grid = np.round(np.arange(0, ALPHA_MAX + ALPHA_STEP / 2, ALPHA_STEP), 6)
-    hits = sum(((grid >= lo - 1e-9) & (grid <= hi + 1e-9)).astype(int) for lo, hi in spans)
+    grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
+    # the ends are grid points (exact in JSON); the slack only absorbs a printed rounding
+    hits = sum(((grid >= lo * (1 - 1e-9)) & (grid <= hi * (1 + 1e-9))).astype(int)
+               for lo, hi in spans)
     best = grid[hits == hits.max()]
     ref = intervals_by_seed.get("0", {}).get(str(k)) or spans[0]
-    mid = (ref[0] + ref[1]) / 2
-    return float(best[np.argmin(np.abs(best - mid))])
-
-
-#: the sigma grid of the selection rule (:func:`sigma_selection`)
-SIGMA_GRID = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
-#: the task sequence hyperparameters are chosen on; the tables use the env default (0)
-SELECTION_TASKS_SEED = 1
-
-
-def sigma_selection(env_defaults: dict[str, dict], sigmas=SIGMA_GRID,
-                    tasks_seed: int = SELECTION_TASKS_SEED, seeds=SEEDS) -> list[dict]:
-    """The rule behind each env's ``context.sigma``, by context detection alone.
-
-    On the selection task sequence ``tasks_seed`` (not the tables' sequence), for each sigma:
-    the mean over learning seeds of the width of the alpha interval (0.001 grid) that gives
-    K_T = the number of generating clusters, and K_T and ARI at the env's default alpha.
-    The rule picks the sigma with the widest interval: the one whose detector is least
-    sensitive to alpha around the true structure. No return of any method enters it.
-    """
-    import copy
-
-    from dacorl.metrics import adjusted_rand_index
-
-    rows = []
-    for env, d in env_defaults.items():
-        alpha = float(d["context"]["alpha"])
-        dd = copy.deepcopy(d)
-        dd["tasks"]["seed"] = tasks_seed
-        studies = [DetectionStudy(dd, s) for s in seeds]  # features once per learning seed
-        k_true = len(set(studies[0].labels.tolist()))
-        for sigma in sigmas:
-            widths, ks, aris = [], [], []
-            for st in (s.with_sigma(sigma) for s in studies):
-                lo_hi = st.intervals(k_max=k_true).get(k_true)
-                widths.append(0.0 if lo_hi is None else round(lo_hi[1] - lo_hi[0] + ALPHA_STEP, 6))
-                det = st.detect(alpha)
-                ks.append(det.num_contexts)
-                aris.append(adjusted_rand_index(st.labels.tolist(), det.assignments.tolist()))
-            rows.append({"env": env, "tasks_seed": tasks_seed, "sigma": sigma,
-                         "true_K": k_true, "width": float(np.mean(widths)),
-                         "alpha": alpha, "K_T": ks, "ari": float(np.mean(aris))})
-    for env in {r["env"] for r in rows}:
-        mine = [r for r in rows if r["env"] == env]
-        best = max(mine, key=lambda r: (r["width"], -abs(r["sigma"] - 0.25)))
-        for r in mine:
-            r["chosen"] = r is best
-        cur = float(env_defaults[env]["context"]["sigma"])
-        for r in mine:
-            r["default"] = bool(np.isclose(r["sigma"], cur))
-    return rows
-
-
-def sigma_selection_markdown(rows: list[dict]) -> str:
-    envs = list(dict.fromkeys(r["env"] for r in rows))
-    ts = rows[0]["tasks_seed"] if rows else SELECTION_TASKS_SEED
-    lines = ["# Choosing context.sigma by context detection alone", "",
-             f"Selection task sequence tasks.seed={ts} (the tables use tasks.seed=0); learning "
-             f"seeds {', '.join(map(str, SEEDS))}. *width*: mean width of the alpha interval "
-             "that gives K_T = the number of generating clusters; the rule takes the widest "
-             "(**bold**). K_T and ARI at the default alpha. `*` marks the value in conf/env. "
-             "Written by `python -m analysis sigmas`.", ""]
-    for env in envs:
-        mine = [r for r in rows if r["env"] == env]
-        lines += [f"## {env} (true K = {mine[0]['true_K']}, alpha {mine[0]['alpha']:g})", "",
-                  "| sigma | width | K_T per seed | ARI |", "|--:|--:|:--|--:|"]
-        for r in mine:
-            s = f"{r['sigma']:g}" + (" *" if r["default"] else "")
-            w = f"{r['width']:.3f}"
-            if r["chosen"]:
-                s, w = f"**{s}**", f"**{w}**"
-            lines.append(f"| {s} | {w} | {', '.join(map(str, r['K_T']))} | {r['ari']:.2f} |")
-        lines.append("")
-    return "\n".join(lines)
+    if ref[0] <= 0:
+        return float(best[0])  # nearest 0 in log alpha: the lowest
+    mid = 0.5 * (np.log10(ref[0]) + np.log10(ref[1]))
+    with np.errstate(divide="ignore"):
+        dist = np.abs(np.log10(best) - mid)
+    return float(best[np.argmin(dist)])

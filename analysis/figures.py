@@ -190,7 +190,7 @@ def fig8(ctx: Context, out: Path) -> list[Path]:
                        marker="os^Dv<>p"[z % 8], alpha=0.85, lw=0)
             ax.scatter(*det.centroid_params[z, :2], s=180, marker="*", color=cmap(z % 10),
                        edgecolors="black", linewidths=0.8, zorder=3)
-        ax.text(0.02, 0.02, f"$\\alpha={alpha:.3f}$, seed {seed}", transform=ax.transAxes,
+        ax.text(0.02, 0.02, f"$\\alpha={alpha:.2g}$, seed {seed}", transform=ax.transAxes,
                 fontsize=7, color="0.3")
     fig.tight_layout()
     return _save(fig, out, "fig8")

@@ -385,8 +385,10 @@ def load_runs(root: str | os.PathLike, cache_dir: str | os.PathLike | None = Non
     records = sorted(kept.values(), key=lambda r: r.path)
     rows = []
     for rec in records:
+        git = (rec.summary or {}).get("git") or {}
         row = {**_ids(rec), **run_metrics(rec), "finished": rec.finished,
-               "truncated": rec.truncated}
+               "truncated": rec.truncated, "commit": git.get("commit"),
+               "dirty": None if git.get("dirty") is None else str(git["dirty"]).lower()}
         row["partial"] = not rec.finished or rec.truncated
         notes = []
         if not rec.finished:

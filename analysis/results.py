@@ -23,6 +23,7 @@ import io
 import json
 import os
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -35,6 +36,7 @@ RUNS_CSV = "runs.csv"
 CURVES = "curves.csv.gz"
 TRAIN = "train.csv.gz"
 SUMMARIES = "summaries.jsonl.gz"
+TESTS = "test_returns.csv.gz"
 #: the published results, read by ``make tables`` / ``make figures`` when outputs/ has no runs
 PUBLISHED = Path(__file__).resolve().parent / "results"
 
@@ -85,48 +87,148 @@ def _compact(summary: dict) -> dict:
     return _round({k: v for k, v in summary.items() if k not in _CURVE_KEYS})
 
 
-def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False) -> list[Path]:
-    """Write the results directory ``out`` from the runs ``rs``.
+def provenance_problem(summary: dict | None, commits_on_main) -> str | None:
+    """Why a finished run may not be published, or None: it must come from a clean tree at a
+    commit on main (``commits_on_main(commit) -> bool``), as its summary's ``git`` records."""
+    g = (summary or {}).get("git") or {}
+    commit, dirty = g.get("commit"), str(g.get("dirty")).lower()
+    if dirty != "false":
+        return f"ran from a dirty tree (git.dirty={g.get('dirty')!r}) at {commit}"
+    if not commit or commit == "unknown":
+        return "records no commit"
+    if not commits_on_main(commit):
+        return f"ran at commit {commit}, which is not on main"
+    return None
+
+
+def on_main(repo: Path = PUBLISHED.parent):
+    """``commit -> bool``: whether the commit is an ancestor of (or is) main in ``repo``."""
+    known: dict[str, bool] = {}
+
+    def check(commit: str) -> bool:
+        if commit not in known:
+            try:
+                known[commit] = subprocess.run(
+                    ["git", "merge-base", "--is-ancestor", commit, "main"], cwd=repo,
+                    capture_output=True, timeout=30).returncode == 0
+            except (OSError, subprocess.SubprocessError):
+                known[commit] = False
+        return known[commit]
+    return check
+
+
+@dataclass
+class Exported:
+    files: list[Path]
+    added: int  # runs of ``rs`` written
+    kept: int  # runs already in ``out`` kept as they were
+    partial: int  # partial runs of ``rs`` left out
+    refused: list[tuple[str, str]]  # (path, reason): finished runs that may not be published
+
+
+def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
+           commits_on_main=None, merge: bool = True) -> Exported:
+    """Write the results directory ``out`` from the runs ``rs``, merged into what it holds.
 
     Partial runs (still running, or killed) are left out unless ``include_partial``: a
     published table should hold finished runs only; the next export adds them once done.
+    A finished run from a dirty tree or from a commit not on main is refused (left out, with
+    its reason) unless ``commits_on_main`` is False (tests). With ``merge`` the runs already in
+    ``out`` stay, except those ``rs`` holds again (same path), which ``rs`` replaces.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = rs.runs if include_partial or rs.runs.empty else rs.runs[~rs.runs["partial"]]
+    partial = len(rs.runs) - len(runs)
+    summaries = {r.path: r.summary for r in rs.records if r.summary is not None}
+    refused = []
+    if commits_on_main is not False and len(runs):
+        check = commits_on_main or on_main()
+        for path in runs["path"]:
+            why = provenance_problem(summaries.get(path), check) if path in summaries else None
+            if why:
+                refused.append((path, why))
+        runs = runs[~runs["path"].isin({p for p, _ in refused})]
+    git = [(summaries.get(p) or {}).get("git") or {} for p in runs["path"]]
+    runs = runs.assign(commit=[g.get("commit") for g in git],  # what was checked above
+                       dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower()
+                              for g in git])
+    curves = rs.curves()
+    train = rs.train()
+    tests = _test_returns(rs)
+    dups = [(a, b) for a, b in rs.duplicates]
+    stored = {}
+    old = load_results(out) if merge and is_results_dir(out) else None
+    if old is not None:
+        keep_old = ~old.runs["path"].isin(set(runs["path"]))
+        curves = pd.concat([old.curves(), curves], ignore_index=True)
+        train = pd.concat([old.train(), train], ignore_index=True)
+        tests = pd.concat([old.test_returns(), tests], ignore_index=True)
+        dups = old.duplicates + dups
+        stored = {p: s for p, s in load_summaries(out).items()
+                  if p in set(old.runs["path"][keep_old])}
+        old_runs = old.runs[keep_old].copy()
+        if "commit" not in old_runs:  # exports before 2026-12-16: provenance from summaries
+            old_git = [(stored.get(p) or {}).get("git") or {} for p in old_runs["path"]]
+            old_runs["commit"] = [g.get("commit") for g in old_git]
+            old_runs["dirty"] = [None if g.get("dirty") is None else str(g["dirty"]).lower()
+                                 for g in old_git]
+        runs = pd.concat([old_runs, runs], ignore_index=True)
     runs = runs.sort_values("path").reset_index(drop=True)
     keep = set(runs["path"])
     index = {p: i for i, p in enumerate(runs["path"])}
-    curves = rs.curves()
     curves = curves[curves["path"].isin(keep)][_CURVE_COLUMNS]
-    train = rs.train()
     train = train[train["path"].isin(keep)]
     train = train.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
     train = pd.DataFrame({"run": train["path"].map(index), "iteration": train["iteration"],
                           "train_return": train["train_return"]})[_TRAIN_COLUMNS]
-    summaries = [json.dumps({"path": r.path, "summary": _compact(r.summary)}, sort_keys=True)
-                 for r in sorted(rs.records, key=lambda r: r.path)
-                 if r.path in keep and r.summary is not None]
+    tests = tests[tests["path"].isin(keep)]
+    tests = pd.DataFrame({"run": tests["path"].map(index), "test": tests["test"],
+                          "returns": tests["returns"]}).sort_values(["run", "test"])
+    compact = {**stored, **{p: _compact(s) for p, s in summaries.items()}}
+    lines = [json.dumps({"path": p, "summary": compact[p]}, sort_keys=True)
+             for p in sorted(keep) if p in compact]
     _atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
     _write_gz(out / CURVES, curves.to_csv(index=False))
     _write_gz(out / TRAIN, train.to_csv(index=False))
-    _write_gz(out / SUMMARIES, "".join(s + "\n" for s in summaries))
+    _write_gz(out / TESTS, tests.to_csv(index=False))
+    _write_gz(out / SUMMARIES, "".join(s + "\n" for s in lines))
     manifest = {"format": FORMAT_VERSION, "runs": len(runs), "commit": _commit(),
                 "protocols": sorted(set(runs["protocol"])) if len(runs) else [],
-                "left_out_partial": int(len(rs.runs) - len(runs)),
+                "commits": sorted({c for c in runs["commit"] if isinstance(c, str)}),
+                "left_out_partial": partial,
                 # runs that repeat another's config (counted once): the report lists them
-                "duplicates": [[a, b] for a, b in rs.duplicates if b in keep]}
+                "duplicates": sorted({(a, b) for a, b in dups if b in keep})}
     _atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
-    return [out / n for n in (RUNS_CSV, CURVES, TRAIN, SUMMARIES, MANIFEST)]
+    files = [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
+    added = len(runs) - (0 if old is None else int(keep_old.sum()))
+    return Exported(files, added, 0 if old is None else int(keep_old.sum()), partial, refused)
+
+
+def _test_returns(rs: RunSet) -> pd.DataFrame:
+    """Per run and test, the T per-task test returns (6 significant digits, space-separated):
+    every table can be recomputed from these (SPEC 5's transfer matrix is their subset)."""
+    rows = []
+    for rec in rs.records:
+        for i, ret in enumerate(rec.test_returns):
+            rows.append((rec.path, i, " ".join(f"{x:.6g}" for x in ret)))
+    return pd.DataFrame(rows, columns=["path", "test", "returns"])
 
 
 class StoredRunSet(RunSet):
     """A :class:`RunSet` read back from a results directory (no per-run records)."""
 
     def __init__(self, root: Path, runs: pd.DataFrame, curves: pd.DataFrame,
-                 train: pd.DataFrame, duplicates: list[tuple[str, str]]):
+                 train: pd.DataFrame, duplicates: list[tuple[str, str]],
+                 tests: pd.DataFrame | None = None):
         super().__init__(root=root, records=[], duplicates=duplicates, runs=runs)
         self._curves, self._train = curves, train
+        self._tests = pd.DataFrame(columns=["path", "test", "returns"]) if tests is None \
+            else tests
+
+    def test_returns(self) -> pd.DataFrame:
+        """path, test (index within the run), returns (the T values, space-separated)."""
+        return self._tests
 
     def curves(self) -> pd.DataFrame:
         return self._with_ids([self._curves], ["global_iteration", "period", "iteration",
@@ -144,7 +246,8 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
         raise ValueError(f"{path / MANIFEST}: format {manifest.get('format')!r}, this "
                          f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
                          "python -m analysis export")
-    str_cols = {c: str for c in ("path", "env", "method", "protocol", "head_init", "status")}
+    str_cols = {c: str for c in ("path", "env", "method", "protocol", "head_init", "status",
+                                 "commit", "dirty")}
     runs = pd.read_csv(path / RUNS_CSV, dtype=str_cols, keep_default_na=True)
     if "status" in runs:
         runs["status"] = runs["status"].fillna("")
@@ -157,8 +260,13 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
     missing = [c for c in ID_COLUMNS if c not in runs.columns]
     if missing:
         raise ValueError(f"{path / RUNS_CSV}: columns {missing} missing")
+    tests = None
+    if (path / TESTS).exists():  # exports before 2026-12-16 have no per-test returns
+        t = pd.read_csv(path / TESTS, dtype={"returns": str}, keep_default_na=False)
+        tests = pd.DataFrame({"path": paths[t["run"].to_numpy()] if len(t) else [],
+                              "test": t["test"], "returns": t["returns"]})
     dup = [(a, b) for a, b in manifest.get("duplicates", [])]
-    return StoredRunSet(path, runs, curves, train, dup)
+    return StoredRunSet(path, runs, curves, train, dup, tests)
 
 
 def load_summaries(path: str | os.PathLike) -> dict[str, dict]:

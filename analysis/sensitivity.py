@@ -20,7 +20,7 @@ from analysis.stats import make_cell
 
 ENV = "navigation_type1"
 METHOD = "dacorl"
-DEFAULT_LAMBDA = 1.0  # conf/method/dacorl.yaml
+DEFAULT_LAMBDA = 1.0  # the default when this study ran; kd_lambda_rule below now sets it
 METRICS = (("R_bar_ave", "R̄_ave"), ("forgetting", "F"), ("num_contexts", "K_T"),
            ("ari", "ARI"))
 
@@ -93,3 +93,32 @@ def write_sensitivity(ctx: Context, out: Path) -> list[Path]:
     md.write_text("\n".join(lines) + "\n")
     csv.write_text(pd.DataFrame(csv_rows).to_csv(index=False) if csv_rows else "sigma,kd_lambda\n")
     return [md, csv]
+
+
+# -- the kd_lambda rule (conf/experiment/select_kd_lambda.yaml) ---------------------------------
+LAMBDA_TIE = 0.1  # a smaller difference in mean R_bar_ave goes to the larger lambda
+
+
+def kd_lambda_rule(runs: pd.DataFrame) -> tuple[str, float | None]:
+    """The rule of conf/experiment/select_kd_lambda.yaml on the finished DaCoRL runs of
+    ``runs`` (tasks.seed=1, 10 tasks, protocol paper): a Markdown table of R_bar_ave per
+    navigation type and lambda, and the chosen lambda (None without runs)."""
+    r = runs[(runs["method"] == METHOD) & (runs["tasks_seed"] == SELECTION_TASKS_SEED)
+             & (runs["num_tasks"] == 10) & (runs["protocol"] == "paper") & ~runs["partial"]]
+    if r.empty:
+        return "no selection runs\n", None
+    table = r.pivot_table(index="kd_lambda", columns="env", values="R_bar_ave", aggfunc="mean")
+    table["mean"] = table.mean(axis=1)
+    complete = table.dropna()
+    best = complete["mean"].max()
+    chosen = float(max(lam for lam, v in complete["mean"].items() if v >= best - LAMBDA_TIE))
+    lines = ["| kd_lambda | " + " | ".join(table.columns) + " |",
+             "|--:|" + "--:|" * len(table.columns)]
+    for lam, row in table.iterrows():
+        cells = [f"{v:.2f}" if not math.isnan(v) else "-" for v in row]
+        mark = " **chosen**" if lam == chosen else ""
+        lines.append(f"| {lam:g}{mark} | " + " | ".join(cells) + " |")
+    note = (f"\nDaCoRL, protocol paper, first 10 tasks of tasks.seed=1, learning seed 0; "
+            f"R_bar_ave per type and their mean; the rule takes the largest lambda within "
+            f"{LAMBDA_TIE} of the best mean: {chosen:g}.\n")
+    return "\n".join(lines) + "\n" + note, chosen

@@ -51,6 +51,8 @@ class Table:
     kind: str = "stat"  # stat | interval | count
     notes: list[str] = field(default_factory=list)
     metric: str = ""
+    #: Table VII: the same cells on the paper's linear alpha grid
+    linear: dict[tuple[str, str], object] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -129,7 +131,7 @@ def table3(ctx: Context, pv: dict) -> Table:
             continue
         alpha = choose_alpha(ctx.intervals.get(e, {}), k) if e in ctx.intervals else None
         if e in ctx.intervals and alpha is None:
-            cells[(k, e)] = NA  # no alpha in [0, 1] gives this K_T on any seed
+            cells[(k, e)] = NA  # no alpha of the grid gives this K_T on any seed
         else:
             if alpha is not None:
                 ctx.need_alpha(e, alpha, protocol)
@@ -141,31 +143,56 @@ def table3(ctx: Context, pv: dict) -> Table:
     t.notes.append("Rows are the K_T each run ended with (its summary's num_contexts), so runs "
                    "of one alpha may fall in different rows: exploration noise differs by "
                    "learning seed. Runs of different alphas that formed the same contexts are "
-                   "the same computation and count once. '-': no alpha in [0, 1] gives that K_T "
-                   "on any of seeds 0-4 (Table VII).")
+                   "the same computation and count once. The sweep's alpha per K_T "
+                   "(`python -m analysis alphas`): among the alphas giving it on the most "
+                   "learning seeds, the one nearest the log-middle of its range on seed 0 "
+                   "(Table VII). '-': no alpha (0, or 1e-120 to 10 on Table VII's log grid) "
+                   "gives that K_T on any of seeds 0-4.")
     return t
 
 
 def table7(ctx: Context, pv: dict) -> Table:
+    from analysis.detection import LINEAR, LOG_ALPHA_MAX, LOG_ALPHA_MIN, PER_DECADE
+
     rows = [(k, str(k)) for k in K_VALUES]
     cols = [(e, ENV_LABELS[e]) for e in NAVIGATION]
-    cells = {}
+    cells, linear = {}, {}
     for k, _ in rows:
         for e, _ in cols:
             if e not in ctx.intervals:
-                cells[(k, e)] = None
+                cells[(k, e)] = linear[(k, e)] = None
                 continue
             iv = ctx.intervals[e].get("0", {}).get(str(k))
             cells[(k, e)] = iv if iv is not None else NA
+            lin = ctx.intervals.get(LINEAR, {}).get(e, {}).get("0", {}).get(str(k))
+            linear[(k, e)] = lin if lin is not None else NA
     t = Table(7, "Numerical range of the concentration parameter $\\alpha$ related to "
                  "different numbers of instantiated contexts in the navigation tasks",
               "table:concentration_parameter", "$K_T$", rows, cols, cells,
               _paper(pv["table7"], rows, cols), None, None, kind="interval", no_bold=(),
               rule_before=())
-    sig = {e: ctx.defaults[e]["context"]["sigma"] for e in NAVIGATION if e in ctx.defaults}
-    t.notes.append("Context detection alone (no training) over each env's default task "
-                   "sequence, features explored as a run with learning seed 0 explores them; "
-                   f"alpha on a 0.001 grid in [0, 1]; sigma {sig}. The CSV has seeds 0-4.")
+    t.linear = linear
+    sig = ", ".join(f"{ENV_LABELS[e]} {ctx.defaults[e]['context']['sigma']:.3g}"
+                    for e in NAVIGATION if e in ctx.defaults)
+    t.notes += [
+        "Context detection alone (no training) over each env's default task sequence, "
+        "features explored as a run with learning seed 0 explores them (the CSV has seeds "
+        f"0-4). alpha on a log grid: 0, then {PER_DECADE} points per decade from "
+        f"1e{LOG_ALPHA_MIN} to {10 ** LOG_ALPHA_MAX:g} (adjacent points a factor "
+        f"{10 ** (1 / PER_DECADE):.3f} apart); 'on the paper's grid': the same on the "
+        "paper's grid, 0.001 steps in [0, 1]. A range is [lowest, highest] grid point giving "
+        "the K_T, found by bisection assuming K_T non-decreasing in alpha (checked against "
+        "every grid point in the tests).",
+        f"Our sigma ({sig}; chosen blind, docs/hyperparameters.md) is not the paper's, "
+        "which is unknown: the scale of alpha differs with it (the detector weighs "
+        "log alpha against -|x - mu|^2 / 2 sigma^2), so our ranges sit decades below the "
+        "paper's, and on the paper's grid most K_T get no alpha at all. What carries over is "
+        "the paper's insensitivity claim: each K_T is given by a continuous range of alpha, "
+        "whose width is measured here in decades.",
+        "*decades*: log10(highest / lowest); 0.00: a single grid point (narrower than a grid "
+        "step); ∞: the range reaches alpha = 0 (K_T = 1 for every alpha below its highest). "
+        "'-': no alpha of the grid gives that K_T.",
+    ]
     return t
 
 
@@ -255,8 +282,7 @@ def _text(t: Table, cell, tex: bool, bold: bool = False) -> str:
     if cell is NA:
         return "$-$" if tex else "-"
     if t.kind == "interval":
-        lo, hi = cell
-        return f"$[{lo:.3f},{hi:.3f}]$" if tex else f"[{lo:.3f}, {hi:.3f}]"
+        return _range(cell, tex)
     if t.kind == "count":
         s = _count(cell.mean)
         if cell.std > 0:
@@ -280,7 +306,7 @@ def _text(t: Table, cell, tex: bool, bold: bool = False) -> str:
 def _paper_text(t: Table, v, tex: bool) -> str:
     if v is None:
         return "$-$" if tex else "-"
-    if t.kind == "interval":
+    if t.kind == "interval":  # as the paper prints them
         return f"$[{v[0]:.3f},{v[1]:.3f}]$" if tex else f"[{v[0]:.3f}, {v[1]:.3f}]"
     if t.kind == "count":
         s = _count(v)
@@ -288,11 +314,139 @@ def _paper_text(t: Table, v, tex: bool) -> str:
     return f"${_num(v[0])}\\pm{_num(v[1])}$" if tex else f"{_num(v[0])} ± {_num(v[1])}"
 
 
+# -- Table VII: alpha ranges at any scale -----------------------------------------------------
+def _alpha(x: float, tex: bool = False) -> str:
+    """An alpha, readable at any scale: 0, 0.0018, 0.31, 3.2e-36 (LaTeX 3.2\\times10^{-36})."""
+    if x == 0:
+        return "0"
+    if 1e-3 <= x < 100:
+        return f"{x:.2g}"
+    m, e = f"{x:.1e}".split("e")
+    return f"{m}{{\\times}}10^{{{int(e)}}}" if tex else f"{m}e{int(e)}"
+
+
+def _range(iv, tex: bool = False) -> str:
+    """[lo, hi] as "lo – hi"; "-" (no alpha gives the K_T) and "missing" pass through."""
+    if iv is None:
+        return "\\textit{missing}" if tex else "*missing*"
+    if iv is NA:
+        return "$-$" if tex else "-"
+    lo, hi = iv
+    if tex:
+        return f"${_alpha(lo, True)}$" if lo == hi else \
+            f"${_alpha(lo, True)}$--${_alpha(hi, True)}$"
+    return _alpha(lo) if lo == hi else f"{_alpha(lo)} – {_alpha(hi)}"
+
+
+def _decades(iv, tex: bool = False) -> str:
+    """The width of [lo, hi] in decades of alpha (∞ from alpha = 0), "" without a range."""
+    from analysis.detection import decades
+
+    if not isinstance(iv, list | tuple):
+        return ""
+    w = decades(*iv)
+    if math.isinf(w):
+        return "$\\infty$" if tex else "∞"
+    return f"{w:.2f}"
+
+
+def _across_seeds(by_seed: dict, k: int) -> tuple[int, str, str]:
+    """Over learning seeds: how many reach K_T = k, the min-max of their ranges' widths in
+    decades, and the alphas giving k on every seed (the intersection of the ranges, "-"
+    when some seed misses k or the ranges do not overlap)."""
+    from analysis.detection import decades
+
+    spans = [v[str(k)] for v in by_seed.values() if str(k) in v]
+    if not spans:
+        return 0, "-", "-"
+    w = [decades(*iv) for iv in spans]
+    fmt = [("∞" if math.isinf(x) else f"{x:.2f}") for x in (min(w), max(w))]
+    widths = fmt[0] if fmt[0] == fmt[1] else f"{fmt[0]} – {fmt[1]}"
+    lo, hi = max(iv[0] for iv in spans), min(iv[1] for iv in spans)
+    common = "-" if len(spans) < len(by_seed) or lo > hi else \
+        f"{_range([lo, hi])} ({_decades([lo, hi])} dec)"
+    return len(spans), widths, common
+
+
+def _interval_markdown(t: Table, ctx: Context) -> str:
+    out = [f"# Table {ROMAN[t.number]}: {_plain(t.caption)}", "",
+           "Ours: the alpha range [lowest, highest] giving each K_T, learning seed 0, on a log "
+           "grid of alpha; *decades*: its width, log10(highest / lowest). Seeds 0-4 in "
+           f"{t.name}.csv.", ""]
+    header = [t.corner.replace("$", "")] + [x for _, lab in t.cols for x in (lab, "decades")]
+    out += ["| " + " | ".join(header) + " |",
+            "|" + "|".join([":--"] + [":-:", "--:"] * len(t.cols)) + "|"]
+    for r, rl in t.rows:
+        vals = [x for c, _ in t.cols
+                for x in (_range(t.cells[(r, c)]), _decades(t.cells[(r, c)]) or "-")]
+        out.append("| " + " | ".join([rl, *vals]) + " |")
+    out += ["", "Beside the paper, per env: ours (log grid, seed 0), ours on the paper's grid "
+            "(0.001 steps in [0, 1], seed 0), the paper's, widths in decades; and over "
+            "learning seeds 0-4: how many reach the K_T, the widths of their ranges, and the "
+            "alphas giving it on every seed.", ""]
+    for c, lab in t.cols:
+        by_seed = ctx.intervals.get(c, {})
+        out += [f"{lab}:", "",
+                "| K_T | ours | decades | ours, paper's grid | paper | decades (paper) | "
+                "seeds | decades (seeds) | on every seed |",
+                "|:--|:-:|--:|:-:|:-:|--:|--:|:-:|:-:|"]
+        for r, rl in t.rows:
+            ours, paper = t.cells[(r, c)], t.paper[(r, c)]
+            n, widths, common = _across_seeds(by_seed, r) if by_seed else (0, "", "")
+            out.append("| " + " | ".join([
+                rl, _range(ours), _decades(ours) or "-", _range(t.linear.get((r, c))),
+                _paper_text(t, paper, False), _decades(paper) or "-",
+                f"{n}/{len(by_seed)}" if by_seed else "", widths, common]) + " |")
+        out.append("")
+    notes = list(t.notes)
+    if any(v is None for v in t.cells.values()):
+        notes.append("*missing*: no detection results for that env.")
+    out += [f"- {n}" for n in notes]
+    return "\n".join(out) + "\n"
+
+
+def _interval_latex(t: Table) -> str:
+    n = len(t.cols)
+    lines = [f"% Table {ROMAN[t.number]}, generated by `python -m analysis tables`.",
+             "% Needs \\usepackage{booktabs}.",
+             "\\begin{table}[!t]", "\\centering", f"\\caption{{{t.caption}}}",
+             f"\\label{{{t.label}}}", f"\\begin{{tabular}}{{l{'cr' * n}}}", "\\toprule",
+             " & ".join([""] + [f"\\multicolumn{{2}}{{c}}{{{lab}}}" for _, lab in t.cols])
+             + " \\\\",
+             " ".join(f"\\cmidrule(lr){{{2 + 2 * i}-{3 + 2 * i}}}" for i in range(n)),
+             " & ".join([t.corner] + ["$\\alpha$ & decades"] * n) + " \\\\", "\\midrule"]
+    for r, rl in t.rows:
+        lines.append(" & ".join([rl] + [x for c, _ in t.cols for x in (
+            _range(t.cells[(r, c)], True), _decades(t.cells[(r, c)], True) or "$-$")])
+            + " \\\\")
+    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}", ""]
+    lines += ["\\begin{table*}[!t]", "\\centering",
+              f"\\caption{{{t.caption} (ours beside the paper's; widths in decades)}}",
+              f"\\label{{{t.label}:vs_paper}}",
+              f"\\begin{{tabular}}{{l{'crcr' * n}}}", "\\toprule",
+              " & ".join([""] + [f"\\multicolumn{{4}}{{c}}{{{lab}}}" for _, lab in t.cols])
+              + " \\\\",
+              " ".join(f"\\cmidrule(lr){{{2 + 4 * i}-{5 + 4 * i}}}" for i in range(n)),
+              " & ".join([t.corner] + ["ours & dec. & paper & dec."] * n) + " \\\\",
+              "\\midrule"]
+    for r, rl in t.rows:
+        vals = []
+        for c, _ in t.cols:
+            ours, paper = t.cells[(r, c)], t.paper[(r, c)]
+            vals += [_range(ours, True), _decades(ours, True) or "$-$",
+                     _paper_text(t, paper, True), _decades(paper, True) or "$-$"]
+        lines.append(" & ".join([rl, *vals]) + " \\\\")
+    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table*}", ""]
+    return "\n".join(lines)
+
+
 def _partial_paths(t: Table, ctx: Context) -> list[str]:
     return sorted({p for c in t.cells.values() if isinstance(c, Cell) for p in c.partial_paths})
 
 
 def to_markdown(t: Table, ctx: Context) -> str:
+    if t.kind == "interval":
+        return _interval_markdown(t, ctx)
     bold = _bold_set(t)
     out = [f"# Table {ROMAN[t.number]}: {_plain(t.caption)}", ""]
     what = {"stat": "mean ± std over seeds (population std)",
@@ -345,6 +499,8 @@ def _plain(s: str) -> str:
 
 
 def to_latex(t: Table, ctx: Context) -> str:
+    if t.kind == "interval":
+        return _interval_latex(t)
     bold = _bold_set(t)
     n = len(t.cols)
     lines = [f"% Table {ROMAN[t.number]}, generated by `python -m analysis tables`"
@@ -397,17 +553,27 @@ def _f(x) -> str:
 def to_csv(t: Table, ctx: Context) -> str:
     buf = io.StringIO()
     if t.kind == "interval":
-        fields = ("table", "row", "column", "seed", "alpha_low", "alpha_high", "paper_low",
-                  "paper_high")
+        from analysis.detection import LINEAR, decades
+
+        # alpha_low/high: our range on the log grid; linear_low/high: on the paper's grid;
+        # width_decades: log10(high / low) (inf from alpha = 0); empty: no alpha gives K_T
+        fields = ("table", "row", "column", "seed", "alpha_low", "alpha_high", "width_decades",
+                  "linear_low", "linear_high", "paper_low", "paper_high",
+                  "paper_width_decades")
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(fields)
         for r, _ in t.rows:
             for c, _ in t.cols:
                 p = t.paper[(r, c)] or [None, None]
+                pw = decades(*p) if p[0] is not None else None
                 by_seed = ctx.intervals.get(c, {})
+                lin_by_seed = ctx.intervals.get(LINEAR, {}).get(c, {})
                 for s in sorted(by_seed, key=int):
                     iv = by_seed[s].get(str(r)) or [None, None]
-                    w.writerow([t.name, r, c, s, _f(iv[0]), _f(iv[1]), _f(p[0]), _f(p[1])])
+                    lin = lin_by_seed.get(s, {}).get(str(r)) or [None, None]
+                    iw = decades(*iv) if iv[0] is not None else None
+                    w.writerow([t.name, r, c, s, _f(iv[0]), _f(iv[1]), _f(iw), _f(lin[0]),
+                                _f(lin[1]), _f(p[0]), _f(p[1]), _f(pw)])
         return buf.getvalue()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_FIELDS)

@@ -8,6 +8,7 @@ before any work.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -15,9 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
-from dacorl.methods.schemas import register_method_schemas
+from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS, register_method_schemas
 
 
 class ConfigError(ValueError):
@@ -52,7 +53,7 @@ class PPOConfig(AlgoConfig):
     gae_lambda: float = 1.0
     normalize_advantages: bool = True
     baseline_ridge: float = 1e-5
-    max_grad_norm: float = 0.0  # 0 = no clipping
+    max_grad_norm: float = 1.0  # LLIRL clips every PPO step to norm 1.0; 0 = no clipping
 
 
 @dataclass
@@ -125,6 +126,19 @@ def register_configs() -> None:
 
 
 HEAD_INITS = ("random", "random_head", "nearest_head")
+#: learning and task seeds: numpy's legacy range, which torch.manual_seed accepts too
+SEED_MAX = 2**32 - 1
+
+
+def _numeric_leaves(cfg, prefix: str = ""):
+    """(dotted key, value) of every float leaf of the config (ints cannot be NaN or inf)."""
+    items = cfg.items() if isinstance(cfg, DictConfig | dict) else enumerate(cfg)
+    for k, v in items:
+        key = f"{prefix}{k}"
+        if isinstance(v, DictConfig | ListConfig):
+            yield from _numeric_leaves(v, key + ".")
+        elif isinstance(v, float):
+            yield key, v
 
 
 def validate(cfg) -> None:
@@ -133,6 +147,33 @@ def validate(cfg) -> None:
         raise ConfigError(f"{key} must be {allowed} (got {got!r})")
 
     c, p, t, m = cfg.context, cfg.protocol, cfg.tasks, cfg.method
+    experiment = {k: cfg[k] for k in cfg if k != "hydra"}  # Hydra's own node is not ours
+    for key, value in _numeric_leaves(experiment):  # NaN, inf would run to "finished" nonsense
+        if not math.isfinite(value):
+            bad(key, "a finite number", value)
+    for key in ("seed", "tasks.seed"):
+        v = OmegaConf.select(cfg, key)
+        if not 0 <= v <= SEED_MAX:
+            bad(key, f"an integer in [0, {SEED_MAX}]", v)
+    a = cfg.algo
+    if not 0 < a.gamma <= 1:
+        bad("algo.gamma", "in (0, 1]", a.gamma)
+    if a.hidden < 1:
+        bad("algo.hidden", ">= 1", a.hidden)
+    if a.lr <= 0:
+        bad("algo.lr", "> 0", a.lr)
+    if a.max_grad_norm < 0:
+        bad("algo.max_grad_norm", ">= 0 (0 = no clipping)", a.max_grad_norm)
+    if "epochs" in a and a.epochs < 1:
+        bad("algo.epochs", ">= 1", a.epochs)
+    if "clip" in a and a.clip <= 0:
+        bad("algo.clip", "> 0", a.clip)
+    if "gae_lambda" in a and not 0 <= a.gae_lambda <= 1:
+        bad("algo.gae_lambda", "in [0, 1]", a.gae_lambda)
+    if t.min_center_distance < 0:
+        bad("tasks.min_center_distance", ">= 0", t.min_center_distance)
+    if not t.cluster_sizes or min(t.cluster_sizes) < 1:
+        bad("tasks.cluster_sizes", "a non-empty list of integers >= 1", list(t.cluster_sizes))
     if c.alpha < 0:
         bad("context.alpha", ">= 0", c.alpha)
     if c.sigma <= 0:
@@ -141,6 +182,21 @@ def validate(cfg) -> None:
         bad("context.feature_episodes", ">= 1", c.feature_episodes)
     if "kd_lambda" in m and not 0 <= m.kd_lambda <= 1:
         bad("method.kd_lambda", "in [0, 1]", m.kd_lambda)
+    if "num_contexts" in m and m.num_contexts != "auto" and not (
+            isinstance(m.num_contexts, int) and not isinstance(m.num_contexts, bool)
+            and m.num_contexts >= 1):
+        bad("method.num_contexts", "auto or an integer >= 1", m.num_contexts)
+    if m.name == "llirl":
+        if m.variant not in LLIRL_VARIANTS:
+            bad("method.variant", f"one of {', '.join(LLIRL_VARIANTS)}", m.variant)
+        if m.target is not None and m.target not in LLIRL_TARGETS:
+            bad("method.target", f"one of {', '.join(LLIRL_TARGETS)} (or null)", m.target)
+        for key in ("sigma", "concentration", "model_lr"):
+            if m[key] <= 0:
+                bad(f"method.{key}", "> 0", m[key])
+        for key in ("window", "window_stride", "model_hidden", "model_batch"):
+            if m[key] < 1:
+                bad(f"method.{key}", ">= 1", m[key])
     if "distill_states" in m and m.distill_states < 0:
         bad("method.distill_states", ">= 0 (0 = all states)", m.distill_states)
     if p.iterations_per_task < 1:

@@ -23,17 +23,26 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from dacorl.checkpoint import LATEST, PREVIOUS, load_checkpoint, save_checkpoint
+from dacorl.checkpoint import (
+    LATEST,
+    PREVIOUS,
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+)
 from dacorl.config import ConfigError, validate
 from dacorl.context import explore
+from dacorl.context.replay import detection_rng
 from dacorl.envs import AugmentedBatch, make_family
 from dacorl.evaluation import evaluate
+from dacorl.identity import check_identity, write_identity
 from dacorl.methods import make_method
 from dacorl.metrics import adjusted_rand_index, forgetting, r_bar_ave
 from dacorl.rollout import collect
-from dacorl.tasks import build_task_sequence
+from dacorl.tasks import sequence_from_config
 from dacorl.threads import use_one_thread
 from dacorl.tracking import Tracker, make_sinks
+from dacorl.tracking.reader import record_parts
 
 log = logging.getLogger("dacorl")
 
@@ -118,6 +127,16 @@ def drain_events(method, tracker: Tracker, global_iteration: int) -> None:
     method.events.clear()
 
 
+def start_afresh(out_dir: Path, cfg) -> None:
+    """A fresh start owns the directory's record: part files of an earlier attempt (whose
+    checkpoints are gone) would otherwise be joined onto this run's history."""
+    for stem, suffix in (("metrics", ".mcap"), ("run", ".rrd")):
+        for part in record_parts(out_dir, stem, suffix)[1:]:
+            if ".part" in part.name:
+                part.unlink()
+    write_identity(out_dir, cfg)
+
+
 class RunDirInUse(ConfigError):
     """The run directory already holds a run that must not be overwritten."""
 
@@ -142,6 +161,8 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     t_start = time.perf_counter()
     resume = wants_resume(cfg)
     finished = out_dir / "summary.json"
+    if resume:
+        check_identity(out_dir, cfg)
     if finished.exists():  # a finished result is never overwritten
         if resume:
             log.info("%s already holds a finished run; nothing to do", out_dir)
@@ -154,21 +175,22 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
 
     family = make_family(cfg.env)
     t = cfg.tasks
-    seq = build_task_sequence(family, seed=t.seed, num_tasks=t.num_tasks,
-                              cluster_sizes=list(t.cluster_sizes), num_unseen=t.num_unseen,
-                              cluster_std=t.cluster_std,
-                              min_center_distance=t.min_center_distance)
+    seq = sequence_from_config(family, t)
     T, ipt, every = seq.num_tasks, cfg.protocol.iterations_per_task, cfg.protocol.eval_every
     batch = cfg.algo.batch_episodes
     m_feat = cfg.context.feature_episodes
     horizon = family.horizon
 
-    ckpt = load_checkpoint(out_dir) if resume else None
+    try:
+        ckpt = load_checkpoint(out_dir) if resume else None
+    except CheckpointError as e:
+        raise RunDirInUse(str(e)) from None
     if ckpt is None:
+        start_afresh(out_dir, cfg)
         torch.manual_seed(cfg.seed)
         st = {
             "rng": np.random.default_rng([cfg.seed, 0]),  # training rollouts
-            "feat_rng": np.random.default_rng([cfg.seed, 2]),  # context-detection exploration
+            "feat_rng": detection_rng(cfg.seed),  # context-detection exploration
             "method": make_method(cfg, family.obs_dim, family.act_dim,
                                   np.random.default_rng([cfg.seed, 1])),
             "period": 0, "iteration": 0, "context": 0, "part": 0, "elapsed_s": 0.0,

@@ -85,3 +85,11 @@ def build_task_sequence(family: TaskFamily, *, seed: int, num_tasks: int,
                        for k in unseen_labels]).reshape(num_unseen, family.param_dim)
     perm = _rng(family.name, seed, 2).permutation(family.obs_dim)
     return TaskSequence(params, labels, unseen, unseen_labels, centres, perm)
+
+
+def sequence_from_config(family: TaskFamily, tasks) -> TaskSequence:
+    """The task sequence a run's ``tasks`` config (``cfg.tasks``) names, for ``family``."""
+    return build_task_sequence(family, seed=tasks.seed, num_tasks=tasks.num_tasks,
+                               cluster_sizes=list(tasks.cluster_sizes),
+                               num_unseen=tasks.num_unseen, cluster_std=tasks.cluster_std,
+                               min_center_distance=tasks.min_center_distance)

@@ -22,3 +22,31 @@ def train(*overrides: str, check: bool = True, timeout: float = 300) -> subproce
 @pytest.fixture
 def run_train():
     return train
+
+
+def smoke_dirs(base: Path, runs: dict[str, list[str]]) -> dict[str, Path]:
+    """Run launch/train.py at protocol=smoke for each ``name: overrides``, all at once (they
+    are independent), into ``base/<name>``; returns ``{name: run directory}``."""
+    procs = {}
+    for name, args in runs.items():
+        out = base / name
+        cmd = [sys.executable, str(TRAIN), "protocol=smoke", f"hydra.run.dir={out}",
+               "progress=false", *args]
+        procs[name] = (out, subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                             stderr=subprocess.STDOUT, text=True))
+    dirs = {}
+    for name, (out, p) in procs.items():
+        log, _ = p.communicate(timeout=300)
+        assert p.returncode == 0, f"{name} failed:\n{log[-3000:]}"
+        dirs[name] = out
+    return dirs
+
+
+@pytest.fixture
+def one_thread():
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

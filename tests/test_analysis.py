@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from analysis.__main__ import main as analysis_main
-from analysis.detection import DetectionStudy, detection_results
+from analysis.detection import DetectionStudy, compose_env_defaults, detection_results
 from analysis.load import load_runs, parse_run, run_metrics
 from analysis.stats import Cell, make_cell
 from analysis.style import ENVS
@@ -35,7 +35,7 @@ EXPERIMENTS = {
                        "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
                        "seed": "0,1,2,3,4"}, 90),
     "table3_contexts_type1": (None, 40),
-    "table3_contexts_type2": (None, 35),
+    "table3_contexts_type2": (None, 40),
     "table3_contexts_type3": (None, 40),
     "fig7_head_init": ({"env": "navigation_type1,navigation_type2,navigation_type3",
                         "head_init": "random,random_head,nearest_head", "seed": "0,1,2,3,4"},
@@ -211,8 +211,9 @@ def test_cells_carry_seeds_ci_paper_values_and_flags(tables_out):
     assert float(cell["ci95_low"]) <= float(cell["mean"]) <= float(cell["ci95_high"])
     assert cell["paper_mean"] == "-11.93" and cell["paper_std"] == "0.43"
     rs = load_runs(RUNS).runs
+    default_alpha = compose_env_defaults(["navigation_type1"])["navigation_type1"]["context"]
     sel = rs[(rs.env == "navigation_type1") & (rs.method == "dacorl")
-             & (rs.head_init == "nearest_head") & (rs.alpha == 0.5)]
+             & (rs.head_init == "nearest_head") & (rs.alpha == default_alpha["alpha"])]
     assert float(cell["mean"]) == pytest.approx(sel["R_bar_ave"].mean(), rel=1e-5)
     assert float(cell["std"]) == pytest.approx(sel["R_bar_ave"].std(ddof=0), rel=1e-4)
     md = (tables_out / "table1.md").read_text()
@@ -236,9 +237,19 @@ def test_missing_cells_are_shown_and_their_sweeps_listed(tables_out):
     assert "*missing*" in (tables_out / "table2.md").read_text()
 
 
-def test_table7_and_table3_agree_with_detection(tables_out):
-    t7 = _csv(tables_out / "table7.csv")
-    assert t7[("1", "navigation_type1")]["paper_high"] == "0.005"
+def test_table7_and_table3_agree_with_detection(tables_out, cache_dir):
+    iv = detection_results(list(ENVS), cache_dir)["intervals"]
+    with open(tables_out / "table7.csv") as f:
+        rows = list(csv.DictReader(f))
+    t7 = {(r["row"], r["column"], r["seed"]): r for r in rows}
+    assert t7[("1", "navigation_type1", "0")]["paper_high"] == "0.005"
+    for (k, env, seed), r in t7.items():  # every seed's range, as detection found it
+        got = iv[env][seed].get(k)
+        assert ([float(r["alpha_low"]), float(r["alpha_high"])] if r["alpha_low"] else None) \
+            == got
+        assert (got is None) == (r["width_decades"] == "")
+    md = (tables_out / "table7.md").read_text()
+    assert "decades" in md and "paper's grid" in md
     t3 = (tables_out / "table3.md").read_text()
     assert "| 8 |" in t3 and "K_T" in t3
 
@@ -255,22 +266,28 @@ def test_detection_alone_replays_the_runs_context_assignments(cache_dir):
         key = (c["env"]["name"], int(c["seed"]), c["tasks"]["num_tasks"])
         if key not in studies:
             studies[key] = DetectionStudy(defaults[key[0]], key[1], num_tasks=key[2])
-        det = studies[key].detect(float(c["context"]["alpha"]))
+        # the run's own detector setting (the env default may have moved since it ran)
+        study = studies[key].with_sigma(float(c["context"]["sigma"]))
+        det = study.detect(float(c["context"]["alpha"]))
         assert det.assignments.tolist() == rec.summary["context_assignments"], rec.path
         checked += 1
     assert checked >= 10
 
 
 def test_bisection_finds_the_full_grid_intervals(cache_dir):
+    # the paper's linear grid up to 0.6 (the log grid: tests/test_detection_intervals.py)
+    from analysis.detection import linear_grid
+
     defaults = detection_results(list(ENVS), cache_dir)["defaults"]
     study = DetectionStudy(defaults["navigation_type1"], 1)
-    fast = study.intervals(alpha_max=0.6)
-    full = DetectionStudy(defaults["navigation_type1"], 1).intervals_full_grid(alpha_max=0.6)
+    grid = linear_grid(0.6)
+    fast = study.intervals(grid=grid)
+    full = DetectionStudy(defaults["navigation_type1"], 1).intervals_full_grid(grid=grid)
     assert fast == full
     ks = sorted(fast)
-    assert ks[0] == 1 and fast[1][0] == 0.0
+    assert ks[0] == 1 and fast[1][0] == 0.0 and len(ks) >= 3
     for a, b in itertools.pairwise(ks):  # adjacent intervals, no gaps
-        assert fast[a][1] < fast[b][0]
+        assert round(fast[b][0] - fast[a][1], 6) == 0.001
 
 
 def test_a_study_under_another_sigma_equals_a_fresh_one(cache_dir):
@@ -278,16 +295,18 @@ def test_a_study_under_another_sigma_equals_a_fresh_one(cache_dir):
 
     defaults = detection_results(list(ENVS), cache_dir)["defaults"]
     d = copy.deepcopy(defaults["navigation_type1"])
+    sigma0, alpha0 = float(d["context"]["sigma"]), float(d["context"]["alpha"])
     base = DetectionStudy(d, 1)
-    d["context"]["sigma"] = 0.15
+    d["context"]["sigma"] = sigma0 / 2
     fresh = DetectionStudy(d, 1)
-    moved = base.with_sigma(0.15)
-    assert moved.sigma == 0.15 and base.sigma == 0.25  # the copy leaves the original as it was
-    for alpha in (0.1, 0.5, 0.9):
+    moved = base.with_sigma(sigma0 / 2)
+    # the copy leaves the original as it was
+    assert moved.sigma == sigma0 / 2 and base.sigma == sigma0
+    for alpha in (alpha0, 0.1, 0.5, 0.9):
         assert moved.detect(alpha).assignments.tolist() == \
             fresh.detect(alpha).assignments.tolist()
     # the smaller sigma opens more contexts than the original at the same alpha
-    assert moved.detect(0.5).num_contexts > base.detect(0.5).num_contexts
+    assert moved.detect(alpha0).num_contexts > base.detect(alpha0).num_contexts
 
 
 # -- statistics and figures -------------------------------------------------------------------

@@ -119,3 +119,48 @@ def test_bad_value_in_a_sweep_job_leaves_no_job_dir(run_train, tmp_path):
     assert proc.returncode != 0 and "context.alpha must be >= 0" in proc.stderr
     assert not any((tmp_path / "sweep").glob("*/summary.json"))
     assert not any(p.is_dir() for p in (tmp_path / "sweep").glob("0_*"))
+
+
+@pytest.mark.parametrize("overrides,key", [
+    (["context.alpha=nan"], "context.alpha"), (["context.sigma=inf"], "context.sigma"),
+    (["algo.lr=nan"], "algo.lr"), (["tasks.cluster_std=nan"], "tasks.cluster_std"),
+    (["algo.gamma=2"], "algo.gamma"), (["algo.gamma=0"], "algo.gamma"),
+    (["algo.hidden=0"], "algo.hidden"), (["seed=-1"], "seed"), (["seed=4294967296"], "seed"),
+    (["tasks.seed=-3"], "tasks.seed"), (["env=hopper", "algo.clip=0"], "algo.clip"),
+    (["env=hopper", "algo.gae_lambda=1.5"], "algo.gae_lambda"),
+    (["method=cdkd", "method.num_contexts=0"], "method.num_contexts"),
+    (["method=cdkd", "method.num_contexts=many"], "method.num_contexts"),
+])
+def test_non_finite_and_out_of_range_values_are_refused_by_name(overrides, key):
+    with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')} must be"):
+        validate(cfg_for(*overrides))
+
+
+def test_cdkd_takes_auto_or_a_fixed_k():
+    validate(cfg_for("method=cdkd"))
+    assert cfg_for("method=cdkd").method.num_contexts == "auto"
+    validate(cfg_for("method=cdkd", "method.num_contexts=4"))
+
+
+def test_a_refused_sweep_job_never_deletes_a_finished_run(run_train, tmp_path):
+    import shutil
+
+    fixture = (CONF.parent / "tests/fixtures/runs/table1_navigation/smoke/navigation_type1"
+               / "dacorl/seed0")
+    job = tmp_path / "sweep" / "0_navigation_type1_dacorl_seed0"
+    shutil.copytree(fixture, job)
+    before = (job / "summary.json").read_bytes()
+    proc = run_train("-m", "protocol=smoke", "seed=0,1", "eval.episodes=0",
+                     f"hydra.sweep.dir={tmp_path / 'sweep'}", check=False)
+    assert proc.returncode != 0 and "eval.episodes must be >= 1" in proc.stderr
+    assert (job / "summary.json").read_bytes() == before  # the finished run is still there
+    assert (job / "metrics.mcap").exists()
+
+
+@pytest.mark.parametrize("override,key", [("method.variant=foo", "method.variant"),
+                                          ("method.target=x", "method.target"),
+                                          ("method.sigma=0", "method.sigma"),
+                                          ("method.window=0", "method.window")])
+def test_llirl_keys_are_checked_before_any_work(override, key):
+    with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')} must be"):
+        validate(cfg_for("method=llirl", override))

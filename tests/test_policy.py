@@ -186,3 +186,133 @@ def test_features_are_mean_augmented_observations():
     r = ex.task_rollout(1)
     visited = np.concatenate([r.obs[r.mask], r.last_obs])
     assert np.allclose(visited.mean(axis=0), ex.features[1])
+
+
+# ---- the batched and numpy paths agree with the plain forward (issue 13) ---------------------
+def plain_mean(p, obs, k):
+    """Head k's Gaussian mean written out from the weights."""
+    h = torch.relu(obs @ p.trunk.weight.T + p.trunk.bias)
+    hd = p.heads[k]
+    return torch.relu(h @ hd.fc.weight.T + hd.fc.bias) @ hd.out.weight.T + hd.out.bias
+
+
+def three_heads():
+    torch.manual_seed(0)
+    p = MultiHeadPolicy(3, 2, hidden=8, num_heads=3)
+    with torch.no_grad():
+        for k, h in enumerate(p.heads):
+            h.log_std.fill_(0.1 * (k + 1))
+            h.out.bias.add_(float(k))
+    return p
+
+
+def test_heads_forward_matches_each_head_in_the_order_asked():
+    # kills: the batched matmuls transposed, the biases or the ReLU dropped, heads reordered
+    p = three_heads()
+    obs = torch.randn(5, 3)
+    means, log_stds = p.heads_forward(p.features(obs), [2, 0])
+    assert means.shape == (2, 5, 2) and log_stds.shape == (2, 2)
+    for i, k in enumerate([2, 0]):
+        assert torch.allclose(means[i], plain_mean(p, obs, k), atol=1e-6)
+        assert torch.equal(log_stds[i], p.heads[k].log_std)
+    m, s = p.dist_params(obs, 1)
+    assert torch.allclose(m, plain_mean(p, obs, 1), atol=1e-6) and s is p.heads[1].log_std
+    m2, _ = p.dist_params(obs, 1, h=p.features(obs))
+    assert torch.equal(m, m2)
+    assert torch.allclose(p.log_prob(obs, torch.zeros(5, 2), 2),
+                          gaussian_log_prob(plain_mean(p, obs, 2), p.heads[2].log_std,
+                                            torch.zeros(5, 2)))
+
+
+def test_stochastic_actions_are_mean_plus_each_rows_std_times_the_generator_noise():
+    # kills: the std of another head, noise drawn from another generator or shape
+    p = three_heads()
+    obs = np.random.default_rng(0).normal(size=(6, 3))
+    keys = np.array([1, 1, 0, 2, 2, 0])
+    mean = p.act_numpy(obs, keys, None, True)
+    assert mean.dtype == np.float64
+    a = p.act_numpy(obs, keys, np.random.default_rng(5))
+    noise = np.random.default_rng(5).standard_normal((6, 2))
+    std = np.exp(0.1 * (keys + 1))[:, None]
+    assert np.allclose(a, mean + std * noise, atol=1e-5)
+    one = p.act_numpy(obs, 2, np.random.default_rng(5))
+    assert np.allclose(one, p.act_numpy(obs, 2, None, True) + np.exp(0.3) * noise, atol=1e-5)
+
+
+def test_numpy_acting_matches_torch_for_every_key_order():
+    p = three_heads()
+    obs = np.random.default_rng(1).normal(size=(8, 3))
+    t = torch.tensor(obs, dtype=torch.float32)
+    with torch.no_grad():
+        per_head = [plain_mean(p, t, k).numpy() for k in range(3)]
+    for keys in ([0, 0, 1, 1, 2, 2, 2, 2], [2, 1, 0, 2, 1, 0, 0, 2], [1] * 8, [2, 0] * 4):
+        keys = np.array(keys)
+        want = np.stack([per_head[k][i] for i, k in enumerate(keys)])
+        assert np.allclose(p.act_numpy(obs, keys, None, True), want, atol=1e-5)
+    assert np.allclose(p.act_numpy(obs, 1, None, True), per_head[1], atol=1e-5)
+
+
+def test_add_head_returns_its_index_copies_by_value_and_refreshes_the_views():
+    # kills: a stale numpy cache after a new head, a copy sharing its source's tensors
+    p = three_heads()
+    obs = np.zeros((2, 3))
+    p.act_numpy(obs, 0, None, True)  # builds the numpy cache
+    k = p.add_head(copy_from=1)
+    assert k == 3 and p.num_heads == 4
+    assert heads_equal(p.heads[3], p.heads[1])
+    assert np.allclose(p.act_numpy(obs, 3, None, True), p.act_numpy(obs, 1, None, True))
+    with torch.no_grad():
+        p.heads[1].out.bias.add_(1.0)
+    assert not heads_equal(p.heads[3], p.heads[1])
+    fresh = p.add_head()
+    assert fresh == 4 and all(not heads_equal(p.heads[4], p.heads[j]) for j in range(4))
+    assert torch.equal(p.heads[4].log_std, torch.zeros(2))
+    p.act_numpy(obs, 4, None, True)
+
+
+def test_refresh_numpy_views_after_tensors_are_replaced():
+    p = three_heads()
+    obs = np.random.default_rng(2).normal(size=(3, 3))
+    p.act_numpy(obs, 0, None, True)
+    p.trunk.weight.data = torch.randn_like(p.trunk.weight)  # a new tensor: old views stale
+    p.refresh_numpy_views()
+    with torch.no_grad():
+        want = plain_mean(p, torch.tensor(obs, dtype=torch.float32), 0).numpy()
+    assert np.allclose(p.act_numpy(obs, 0, None, True), want, atol=1e-5)
+
+
+def test_pickled_policy_rebuilds_its_views_on_its_own_tensors():
+    import pickle
+
+    p = three_heads()
+    obs = np.random.default_rng(3).normal(size=(4, 3))
+    before = p.act_numpy(obs, 2, None, True)
+    assert p.__getstate__()["_np_cache"] is None
+    q = pickle.loads(pickle.dumps(p))
+    assert q._np_cache is None
+    assert np.allclose(q.act_numpy(obs, 2, None, True), before)
+    with torch.no_grad():
+        q.heads[2].out.bias.add_(1.0)  # in place, as the optimiser: q's views follow
+    assert np.allclose(q.act_numpy(obs, 2, None, True), before + 1.0, atol=1e-5)
+    assert np.allclose(p.act_numpy(obs, 2, None, True), before)
+
+
+def test_default_hidden_size_is_200():
+    p = MultiHeadPolicy(4, 2)
+    assert p.hidden == 200 and p.num_heads == 1 and (p.obs_dim, p.act_dim) == (4, 2)
+
+
+def test_gaussian_log_prob_and_kl_on_batched_heads():
+    # (H, N, act) means with (H, 1, act) log-stds, as the distillation batches them
+    torch.manual_seed(0)
+    mean, log_std = torch.randn(2, 5, 3), torch.randn(2, 1, 3) * 0.3
+    a = torch.randn(2, 5, 3)
+    want = torch.distributions.Normal(mean, log_std.exp()).log_prob(a).sum(-1)
+    got = gaussian_log_prob(mean, log_std, a)
+    assert got.shape == (2, 5) and torch.allclose(got, want, atol=1e-5)
+    mq, sq = torch.randn(2, 5, 3), torch.randn(2, 1, 3) * 0.3
+    kl = gaussian_kl(mean, log_std, mq, sq)
+    p = torch.distributions.Normal(mean, log_std.exp())
+    q = torch.distributions.Normal(mq, sq.exp())
+    assert kl.shape == (2, 5)
+    assert torch.allclose(kl, torch.distributions.kl_divergence(p, q).sum(-1), atol=1e-5)

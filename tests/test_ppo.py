@@ -199,3 +199,227 @@ def test_new_head_params_are_trained_after_add_params():
     ro = synthetic_task(policy, rng, h=8, b=4)
     algo.update(ro, k)
     assert not torch.equal(policy.heads[k].out.weight, w0)
+
+
+# ---- the whole update against an independent reference (issue 13) ---------------------------
+def reference_ppo(policy, ro, cfg, head=0):
+    """PPO as SPEC 3 writes it, step by step, on a copy of ``policy``; returns the copy and
+    the last epoch's logs. Independent of the module: explicit return sums, the normal
+    equations solved directly, torch.distributions for log-probabilities."""
+    import copy
+
+    ref = copy.deepcopy(policy)
+    m = ro.mask
+    h, b = ro.rewards.shape
+    g = np.zeros((h, b))
+    for j in range(b):
+        n = int(m[:, j].sum())
+        for t in range(n):
+            g[t, j] = sum(cfg.gamma ** (u - t) * ro.rewards[u, j] for u in range(t, n))
+    rows = [np.concatenate([ro.obs[t, j], ro.obs[t, j] ** 2,
+                            [t / 100, (t / 100) ** 2, (t / 100) ** 3, 1.0]])
+            for t in range(h) for j in range(b) if m[t, j]]
+    x, y = np.array(rows), g[m]
+    w = np.linalg.solve(x.T @ x + cfg.baseline_ridge * np.eye(x.shape[1]), x.T @ y)
+    v = x @ w
+    adv = y - v  # GAE with lambda 1 = return minus baseline
+    if cfg.normalize_advantages:
+        adv = (adv - adv.mean()) / adv.std()
+    explained = 1 - np.var(y - v) / np.var(y)
+    obs = torch.tensor(ro.obs[m], dtype=torch.float32)
+    act = torch.tensor(ro.actions[m], dtype=torch.float32)
+    a = torch.tensor(adv, dtype=torch.float32)
+
+    def log_prob(p):
+        hd = p.heads[head]
+        z = torch.relu(torch.relu(obs @ p.trunk.weight.T + p.trunk.bias) @ hd.fc.weight.T
+                       + hd.fc.bias)
+        return torch.distributions.Normal(z @ hd.out.weight.T + hd.out.bias,
+                                          hd.log_std.exp()).log_prob(act).sum(-1)
+
+    with torch.no_grad():
+        old = log_prob(ref)
+    params = list(ref.parameters())
+    opt = (torch.optim.Adam(params, lr=cfg.lr) if cfg.optimizer == "adam"
+           else torch.optim.SGD(params, lr=cfg.lr))
+    for _ in range(cfg.epochs):
+        rho = torch.exp(log_prob(ref) - old)
+        surr = torch.minimum(rho * a, torch.clamp(rho, 1 - cfg.clip, 1 + cfg.clip) * a)
+        loss = -surr.mean()
+        opt.zero_grad()
+        loss.backward()
+        norm = torch.sqrt(sum((p.grad**2).sum() for p in params if p.grad is not None))
+        if cfg.max_grad_norm > 0 and norm > cfg.max_grad_norm:
+            for p in params:
+                if p.grad is not None:
+                    p.grad *= cfg.max_grad_norm / (norm + 1e-6)
+        opt.step()
+        with torch.no_grad():
+            kl = ((rho - 1) - torch.log(rho)).mean().item()
+            frac = ((rho - 1).abs() > cfg.clip).float().mean().item()
+    ent = torch.distributions.Normal(torch.zeros(policy.act_dim),
+                                     ref.heads[head].log_std.detach().exp()).entropy().sum()
+    return ref, {"loss_rl": loss.item(), "approx_kl": kl, "clip_fraction": frac,
+                 "grad_norm": norm.item(), "entropy": ent.item(),
+                 "baseline_explained_variance": explained}
+
+
+def assert_same_params(a, b, atol=1e-5):
+    for (name, x), y in zip(a.named_parameters(), b.parameters(), strict=True):
+        assert torch.allclose(x, y, atol=atol, rtol=1e-4), name
+
+
+@pytest.mark.parametrize("kw", [
+    # SGD makes every piece visible in the parameters: a clipped gradient, a moved ratio
+    dict(optimizer="sgd", lr=2.0, epochs=4, clip=0.2, max_grad_norm=0.5),
+    dict(optimizer="sgd", lr=0.5, epochs=3, clip=0.1, max_grad_norm=0.0,
+         normalize_advantages=False),
+    dict(optimizer="sgd", lr=3.0, epochs=3, clip=0.3, max_grad_norm=2.0),
+    # a strong ridge leaves the residuals a non-zero mean: the normalisation must centre them
+    dict(optimizer="sgd", lr=2.0, epochs=2, clip=0.2, max_grad_norm=0.5, baseline_ridge=100.0),
+    dict(),  # the defaults: Adam 1e-3, 5 epochs, clip 0.2, max_grad_norm 1.0
+])
+def test_update_matches_the_reference(kw):
+    # kills: the ratio (sign, old log-prob refreshed per epoch), the clip range, min vs max,
+    # the advantage sign, its normalisation, the baseline, the epochs, the gradient clip and
+    # its switch, every logged quantity
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16)
+    ro = make_rollout(h=12, b=4, d=3, seed=5)
+    ro.rewards = ro.rewards * 3 + 1.0 * ro.mask  # a non-zero mean: normalisation matters
+    cfg = PPOConfig(name="ppo", **kw)
+    ref, want = reference_ppo(policy, ro, cfg)
+    logs = PPO(cfg, policy).update(ro, 0)
+    assert_same_params(policy, ref)
+    for k, v in want.items():
+        assert logs[k] == pytest.approx(v, rel=1e-4, abs=1e-6), k
+    assert logs["loss_total"] == logs["loss_rl"]
+
+
+def test_reference_cases_exercise_clipping():
+    # the reference cases above are only as sharp as the clip is active in them
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16)
+    ro = make_rollout(h=12, b=4, d=3, seed=5)
+    ro.rewards = ro.rewards * 3 + 1.0 * ro.mask
+    cfg = PPOConfig(name="ppo", optimizer="sgd", lr=2.0, epochs=4, clip=0.2, max_grad_norm=0.5)
+    _, want = reference_ppo(policy, ro, cfg)
+    assert 0.05 < want["clip_fraction"] < 0.95
+    assert want["grad_norm"] > cfg.max_grad_norm
+
+
+def test_gradient_norm_is_clipped_every_epoch():
+    # kills: clipping skipped, clipped to another norm, applied after the step
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16)
+    ro = make_rollout(h=12, b=4, d=3, seed=6)
+    ro.rewards = ro.rewards * 100
+    lr, max_norm, epochs = 0.01, 0.1, 3
+    cfg = PPOConfig(name="ppo", optimizer="sgd", lr=lr, epochs=epochs, max_grad_norm=max_norm,
+                    normalize_advantages=False)
+    before = [p.detach().clone() for p in policy.parameters()]
+    logs = PPO(cfg, policy).update(ro, 0)
+    assert logs["grad_norm"] > 10 * max_norm  # reported before clipping
+    step = torch.sqrt(sum(((p.detach() - q) ** 2).sum()
+                          for p, q in zip(policy.parameters(), before, strict=True)))
+    # each epoch moves by exactly lr * max_norm; the directions barely change at this lr
+    assert lr * max_norm * epochs * 0.9 < step.item() <= lr * max_norm * epochs * 1.0001
+
+
+def test_default_ppo_clips_the_gradient_norm_at_one():
+    assert PPOConfig(name="ppo").max_grad_norm == 1.0  # SPEC 3, LLIRL's clip=True
+
+
+def test_update_raises_the_log_prob_of_positive_advantage_actions():
+    # kills the advantage sign without a reference: two actions at one state, one rewarded
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(2, 1, hidden=8)
+    obs = np.zeros((1, 2, 2))
+    act = np.array([[[0.8], [-0.8]]])
+    ro = Rollout(obs, act, np.array([[1.0, -1.0]]), np.ones((1, 2), dtype=bool), obs[0])
+    o = torch.zeros(2, 2)
+    a = torch.tensor(act[0], dtype=torch.float32)
+    before = policy.log_prob(o, a, 0).detach()
+    PPO(PPOConfig(name="ppo", optimizer="sgd", lr=0.05), policy).update(ro, 0)
+    after = policy.log_prob(o, a, 0).detach()
+    assert after[0] > before[0] + 1e-3 and after[1] < before[1] - 1e-3
+
+
+def test_baseline_predicts_zero_before_any_fit_and_refuses_nan_returns():
+    base = LinearFeatureBaseline(1e-5)
+    obs = np.ones((4, 2, 3))
+    assert np.array_equal(base.predict(obs), np.zeros((4, 2)))
+    mask = np.ones((4, 2), dtype=bool)
+    with pytest.raises(FloatingPointError):  # a diverged run ends, it is not fitted to zeros
+        base.fit(obs, np.full((4, 2), np.nan), mask)
+    assert np.array_equal(base.predict(obs), np.zeros((4, 2)))
+
+
+def test_baseline_fit_ignores_the_steps_past_an_episode_end():
+    ro = make_rollout()
+    returns = ro.discounted_returns(0.95)
+    base = LinearFeatureBaseline(1e-5)
+    w = base.fit(ro.obs, returns, ro.mask)
+    garbage = ro.obs.copy()
+    garbage[~ro.mask] = 1e3
+    returns2 = returns.copy()
+    returns2[~ro.mask] = -1e3
+    assert np.allclose(LinearFeatureBaseline(1e-5).fit(garbage, returns2, ro.mask), w)
+
+
+def test_baseline_default_ridge_is_llirl_1e_5():
+    assert LinearFeatureBaseline().ridge == 1e-5
+    assert PPOConfig(name="ppo").baseline_ridge == 1e-5
+
+
+@pytest.mark.parametrize("scale", [0.0, 0.05])
+def test_explained_variance_with_constant_and_small_returns(scale):
+    # kills: the zero-variance guard dropped or moved (var 0 -> 0.0, not nan; var < 1 computed)
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16)
+    ro = make_rollout(h=12, b=4, d=3, seed=7)
+    ro.rewards = ro.rewards * scale
+    cfg = PPOConfig(name="ppo", optimizer="sgd", lr=0.1)
+    logs = PPO(cfg, policy).update(ro, 0)
+    if scale == 0:
+        assert logs["baseline_explained_variance"] == 0.0
+    else:
+        g = ro.discounted_returns(cfg.gamma)[ro.mask]
+        assert 0 < g.var() < 1
+        _, want = reference_ppo(MultiHeadPolicy(3, 2, hidden=16), ro, cfg)
+        assert logs["baseline_explained_variance"] == pytest.approx(
+            want["baseline_explained_variance"], rel=1e-4)
+    assert all(np.isfinite(v) for v in logs.values())
+
+
+@pytest.mark.parametrize("name", ["ppo", "reinforce"])
+def test_training_one_head_leaves_a_head_without_gradient_alone(name):
+    # L_RL reaches the trunk and the trained head only; with Adam a zeroed (not None) gradient
+    # would still move the other head by its momentum. kills zero_grad(set_to_none=False)
+    from dacorl.algos.reinforce import Reinforce
+    from dacorl.config import AlgoConfig
+
+    if name == "ppo":
+        algo_cls, cfg = PPO, PPOConfig(name="ppo")
+    else:
+        algo_cls, cfg = Reinforce, AlgoConfig(name="reinforce", optimizer="adam", lr=1e-3)
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16, num_heads=2)
+    algo = algo_cls(cfg, policy)
+    ro = make_rollout(h=12, b=4, d=3, seed=8)
+    algo.update(ro, 0)  # head 0 now has optimiser state
+    head0 = [p.detach().clone() for p in policy.heads[0].parameters()]
+    trunk = policy.trunk.weight.detach().clone()
+    algo.update(ro, 1)
+    assert all(torch.equal(p, q) for p, q in zip(policy.heads[0].parameters(), head0,
+                                                 strict=True))
+    assert not torch.equal(policy.trunk.weight, trunk)
+
+
+def test_baseline_fit_refuses_non_finite_data_instead_of_hanging():
+    from dacorl.algos.ppo import LinearFeatureBaseline
+
+    obs = np.ones((5, 2, 3))
+    obs[2, 1, 0] = np.inf
+    with pytest.raises(FloatingPointError, match="non-finite"):
+        LinearFeatureBaseline().fit(obs, np.ones((5, 2)), np.ones((5, 2), dtype=bool))

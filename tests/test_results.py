@@ -25,7 +25,8 @@ def cache_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, cache_dir) -> Path:
     out = tmp_path_factory.mktemp("results")
-    export(load_runs(RUNS, cache_dir=cache_dir), out, include_partial=True)
+    export(load_runs(RUNS, cache_dir=cache_dir), out, include_partial=True,
+           commits_on_main=False)  # the fixtures ran from working trees
     return out
 
 
@@ -71,8 +72,8 @@ def test_export_leaves_partial_runs_out_and_is_deterministic(cache_dir, tmp_path
     n_partial = int(rs.runs["partial"].sum())
     assert n_partial >= 1  # the fixtures hold one run cut short
     one, two = tmp_path / "a", tmp_path / "b"
-    export(rs, one)
-    export(rs, two)
+    export(rs, one, commits_on_main=False)
+    export(rs, two, commits_on_main=False)
     manifest = json.loads((one / "results.json").read_text())
     assert manifest["runs"] == len(rs.runs) - n_partial
     assert manifest["left_out_partial"] == n_partial
@@ -141,5 +142,69 @@ def test_a_run_that_has_just_started_is_skipped_not_fatal(tmp_path, capsys):
     assert list(rs.runs["path"]) == [done]
     assert analysis_main(["export", "--runs", str(tmp_path / "runs"), "--out",
                           str(tmp_path / "results"), "--no-cache"]) == 0
-    assert "1 run(s) just started" in capsys.readouterr().out
-    assert load_results(tmp_path / "results").runs["path"].tolist() == [done]
+    out = capsys.readouterr()
+    assert "1 run(s) just started" in out.out
+    # the finished run is considered, and refused: the fixtures ran from a working tree
+    assert f"refused: {tmp_path / 'runs' / done}: ran from a dirty tree" in out.err
+
+
+def _finished_set(cache_dir):
+    rs = load_runs(RUNS, cache_dir=cache_dir)
+    return rs, [r for r in rs.records if r.summary is not None]
+
+
+def test_export_refuses_runs_from_a_dirty_tree_or_off_main(cache_dir, tmp_path):
+    import copy
+
+    rs, done = _finished_set(cache_dir)
+    rs = copy.deepcopy(rs)
+    done = [r for r in rs.records if r.summary is not None]
+    assert len(done) >= 3
+    clean, dirty, stray = done[0], done[1], done[2]
+    clean.summary["git"] = {"commit": "a" * 40, "dirty": "false"}
+    dirty.summary["git"] = {"commit": "a" * 40, "dirty": "true"}
+    stray.summary["git"] = {"commit": "b" * 40, "dirty": "false"}
+    for r in done[3:]:
+        r.summary["git"] = {"commit": "a" * 40, "dirty": "false"}
+    ex = export(rs, tmp_path, commits_on_main=lambda c: c == "a" * 40)
+    reasons = dict(ex.refused)
+    assert set(reasons) == {dirty.path, stray.path}
+    assert "dirty" in reasons[dirty.path] and "not on main" in reasons[stray.path]
+    published = set(load_results(tmp_path).runs["path"])
+    assert clean.path in published and not published & set(reasons)
+    assert set(load_results(tmp_path).runs["commit"]) == {"a" * 40}
+
+
+def test_on_main_knows_main_and_rejects_an_unknown_commit():
+    import subprocess
+
+    from analysis.results import on_main
+
+    head = subprocess.run(["git", "rev-parse", "main"], cwd=REPO, capture_output=True,
+                          text=True).stdout.strip()
+    check = on_main(REPO)
+    assert check(head) and not check("0" * 40)
+
+
+def test_export_merges_into_published_results_and_keeps_per_test_returns(cache_dir, tmp_path):
+    rs, done = _finished_set(cache_dir)
+    first = [r.path for r in done[:2]]
+    rest = load_runs(RUNS, cache_dir=cache_dir)
+    # export two runs, then the others: the first two stay, nothing is duplicated
+    part = load_runs(RUNS, cache_dir=cache_dir)
+    part.records = [r for r in part.records if r.path in first]
+    part.runs = part.runs[part.runs["path"].isin(first)]
+    export(part, tmp_path, commits_on_main=False)
+    rest.records = [r for r in rest.records if r.path not in first]
+    rest.runs = rest.runs[~rest.runs["path"].isin(first)]
+    ex = export(rest, tmp_path, commits_on_main=False)
+    back = load_results(tmp_path)
+    assert ex.kept == 2
+    assert sorted(back.runs["path"]) == sorted(rs.runs.loc[~rs.runs["partial"], "path"])
+    assert set(load_summaries(tmp_path)) == {r.path for r in done}
+    tests = back.test_returns()
+    for r in done:
+        got = tests[tests["path"] == r.path].sort_values("test")["returns"]
+        vals = np.array([[float(x) for x in row.split()] for row in got])
+        assert vals.shape == r.test_returns.shape
+        assert np.allclose(vals, r.test_returns, rtol=1e-5)

@@ -111,3 +111,53 @@ def test_no_checkpoint_means_a_fresh_start(tmp_path):
     assert load_checkpoint(tmp_path) is None
     os.makedirs(tmp_path / "x")
     assert load_checkpoint(tmp_path / "x") is None
+
+
+@pytest.mark.parametrize("change,key", [("method=naive", "method.name"),
+                                        ("context.alpha=5", "context.alpha"),
+                                        ("seed=7", "seed"),
+                                        ("tasks.num_tasks=2", "tasks.num_tasks")])
+def test_resume_with_another_config_is_refused_naming_the_keys(tmp_path, run_train, change,
+                                                               key):
+    d = tmp_path / "run"
+    proc = start(d)
+    wait_for_tests(d, 1, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = sorted((p.name, p.stat().st_size) for p in d.iterdir())
+    out = run_train(*ARGS, f"hydra.run.dir={d}", "resume=true", change, check=False)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    line = next(x for x in out.stderr.splitlines() if x.startswith("Error:"))
+    assert "differs from the run" in line and key in line
+    # nothing of the interrupted run changed but Hydra's own files
+    after = sorted((p.name, p.stat().st_size) for p in d.iterdir())
+    assert [x for x in after if x[0] not in (".hydra", "train.log")] == \
+        [x for x in before if x[0] not in (".hydra", "train.log")]
+
+
+def test_a_fresh_start_drops_part_files_of_an_earlier_attempt(tmp_path, reference, run_train):
+    """Both checkpoints gone (deleted as the error message advises): the fresh start's record
+    must not be joined with the earlier attempt's parts."""
+    d = tmp_path / "run"
+    proc = start(d)
+    wait_for_tests(d, 1, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    run_train(*ARGS, f"hydra.run.dir={d}", "resume=true")  # completes as part 1
+    (d / "summary.json").unlink()
+    (d / "metrics.part1.mcap").rename(d / "metrics.part2.mcap")  # a stale later part
+    run_train(*ARGS, f"hydra.run.dir={d}", "resume=true")  # no checkpoint: afresh
+    s = json.loads((d / "summary.json").read_text())
+    assert not (d / "metrics.part2.mcap").exists() and s["resumed_parts"] == 0
+    topics, _ = read_run(d)
+    assert [r["R_ave"] for r in topics["/test"]] == reference["R_ave"]
+
+
+def test_all_checkpoints_corrupt_is_one_line_not_a_traceback(tmp_path, run_train):
+    d = tmp_path / "run"
+    d.mkdir()
+    for name in ("checkpoint.pt", "checkpoint.prev.pt"):
+        (d / name).write_bytes(b"0" * 64 + b"\nnot a checkpoint")
+    out = run_train(*ARGS, f"hydra.run.dir={d}", "resume=true", check=False)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "all are corrupt" in out.stderr

@@ -1,6 +1,7 @@
 # PPO, the paper's Table X (and LLIRL): Adam 1e-3, 5 epochs over the full batch of 16 episodes
 # (no minibatches), clip 0.2, gamma 0.95, GAE lambda 1, normalised advantages, LLIRL's linear
-# feature baseline (ridge 1e-5) refitted every iteration, no gradient-norm clipping.
+# feature baseline (ridge 1e-5) refitted every iteration, gradient norm clipped to 1.0 at every
+# epoch (LLIRL's `learner.step(..., clip=True)`).
 defaults:
   - ppo_schema
 
@@ -15,4 +16,4 @@ clip: 0.2
 gae_lambda: 1.0
 normalize_advantages: true
 baseline_ridge: 1.0e-5
-max_grad_norm: 0.0   # 0 = no clipping
+max_grad_norm: 1.0   # 0 = no clipping

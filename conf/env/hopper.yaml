@@ -13,11 +13,10 @@ env:
 tasks:
   min_center_distance: 0.15   # normalised units: 4 centres of a 1-D parameter must fit in [0, 1]
 
-# sigma by the detection-only rule on the selection sequence tasks.seed=1 (the tables use
-# tasks.seed=0): the widest alpha interval giving K_T = 4 generating clusters, mean over
-# learning seeds 0-4 (python -m analysis sigmas). K_T at alpha 0.5 there:
-# 16, 15, 15, 13, 11 (ARI 0.19).
-# (Until 2026-12-13: 0.42, set on tasks.seed=0.) See README "Choices".
+# sigma, alpha: the detector setting whose partition of the selection sequence tasks.seed=1
+# (features only, learning seeds 0-4) is most probable under its own CRP mixture (python -m
+# analysis sigmas; docs/hyperparameters.md). Mean K_T / ARI there 20.2 / 0.21; on the tables'
+# tasks.seed=0 18.6 / 0.19. Was 0.3 / 0.5 (a rule that read K = 4).
 context:
-  sigma: 0.3
-  alpha: 0.5
+  sigma: 0.0316228
+  alpha: 5.62341e-32

@@ -1,9 +1,10 @@
 # @package _global_
-# Table III and Fig. 9, Type II navigation: DaCoRL at one alpha per K_T (1, 3-8; no alpha
-# gives K_T=2 here), 5 learning seeds (7 alphas x 5 = 35 runs). Each alpha is the one that gives that K_T for the most
-# seeds by context detection alone with the default config (sigma, tasks.seed=0); print them
-# afresh after changing either with: python -m analysis alphas. The analysis files each run
-# under the K_T it ended with, whatever its alpha.
+# Table III and Fig. 9, Type II navigation: DaCoRL at one alpha per K_T (1-8), 5 learning
+# seeds (8 alphas x 5 = 40 runs). Each alpha, by context detection alone with the default
+# config (sigma, tasks.seed=0), on Table VII's log grid of alpha: among the alphas that give
+# that K_T for the most learning seeds (0-4), the one nearest the log-middle of seed 0's
+# range. Print them afresh after changing the config with: python -m analysis alphas. The
+# analysis files each run under the K_T it ended with, whatever its alpha.
 #   python launch/train.py -m +experiment=table3_contexts_type2
 defaults:
   - override /env: navigation_type2
@@ -13,7 +14,7 @@ defaults:
 hydra:
   sweeper:
     params:
-      context.alpha: 0.045,0.211,0.375,0.629,0.845,0.833,0.853
+      context.alpha: 0,9.54993e-63,3.89045e-41,1.14815e-19,1.23027e-06,8.51138e-06,6.60693e-05,0.00030903
       seed: 0,1,2,3,4
   sweep:
     dir: outputs/table3_contexts_type2

@@ -7,17 +7,9 @@ name: cdkd
 assumes:
   task_labels: false
   num_contexts: true          # K is given
-num_contexts: null            # K; null = num_contexts_per_env[env.name]
-# K = the number of generating clusters of the task sequence (4 on every env: tasks.cluster_sizes
-# has 4 entries): CDKD assumes K known, as the Oracle assumes the labels. Not read from any
-# method's result. A sequence with another number of clusters calls for method.num_contexts=K.
-num_contexts_per_env:
-  navigation_type1: 4
-  navigation_type2: 4
-  navigation_type3: 4
-  hopper: 4
-  halfcheetah: 4
-  ant: 4
-kd_lambda: 1.0                # as DaCoRL
-distill_current_head: false # see README "Choices": with true, a new context's head cannot leave its copied teacher
+# K: auto = the number of contexts DaCoRL's detector forms on this sequence with the same
+# context.alpha, context.sigma and exploration stream (paper l.485); an integer fixes K.
+num_contexts: auto
+kd_lambda: 0.001            # the rule of conf/experiment/select_kd_lambda.yaml
+distill_current_head: true  # Eq. 13: every head, the trained one included
 distill_states: 256

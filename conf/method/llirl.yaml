@@ -1,5 +1,5 @@
 # LLIRL (Wang et al. 2021): CRP mixture of environment models fitted by one EM step per task,
-# one plain policy network per cluster, no forgetting guard (SPEC 4).
+# one plain policy network per cluster, no forgetting guard (SPEC 4, docs/llirl.md).
 defaults:
   - llirl_schema
 
@@ -7,8 +7,9 @@ name: llirl
 assumes:
   task_labels: false
   num_contexts: false
-window: 4                     # H consecutive (state, action) pairs per model input (LLIRL)
-window_stride: 4              # non-overlapping windows: every step once, 1/4 of the cost
+variant: product              # product: a task's likelihood is the product over windows (default); original: SPEC 4's mean (docs/llirl.md)
+window: 4                     # H consecutive (raw state, action) pairs per model input (LLIRL)
+window_stride: 1              # a window starts at every step (LLIRL's construct_env_io)
 target: null                  # reward | next_state | both; null = targets[env.name or env.family]
 targets:                      # what changes in the env: Type I reward, II transitions, III both
   navigation_type1: reward
@@ -18,11 +19,7 @@ targets:                      # what changes in the env: Type I reward, II trans
 model_hidden: 200             # 2 x 200 ReLU MLP
 sigma: 0.25                   # residual std of the likelihood (LLIRL's SIGMA)
 concentration: 1.0            # CRP concentration (LLIRL's zeta)
-model_lr: 0.001               # Adam; the M-step moves each model by posterior x its fit
-model_batch: 32               # LLIRL's minibatch (task windows per step)
-holdout: 0.3                  # share of a task's windows held out to score the fits (LLIRL's Task: 0.7 train)
-fit_epochs: 2                 # E-step fit of each candidate component (1 does not open new clusters)
-fit_clusters: 1               # existing clusters fitted per task (highest posterior as they are)
-replay_windows: 2048          # a cluster's own windows kept (newest) to anchor its fits
-replay_batch: 32              # own windows added to each of a cluster model's minibatches
-test_windows: 32              # windows per test task for test-time inference (cost, see README)
+model_lr: 0.001               # Adam; the M-step runs at model_lr x posterior (LLIRL's env_update)
+model_batch: 32               # LLIRL's minibatch
+init_epochs: 10               # nominal training of the first task's model (LLIRL's env_nominal_train)
+shared_pool: 8192             # reservoir of the seen tasks' windows the shared initial model learns

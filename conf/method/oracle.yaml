@@ -6,6 +6,6 @@ name: oracle
 assumes:
   task_labels: true
   num_contexts: false
-kd_lambda: 1.0
-distill_current_head: false # see README "Choices": with true, a new context's head cannot leave its copied teacher
+kd_lambda: 0.001            # the rule of conf/experiment/select_kd_lambda.yaml
+distill_current_head: true  # Eq. 13: every head, the trained one included (false: an ablation)
 distill_states: 256

@@ -11,8 +11,8 @@ One call to :meth:`PPO.update` is one policy iteration on the 16 episodes of a r
 5. 5 epochs over the full batch (no minibatches), each one Adam step (lr 1e-3) on
    ``loss_rl + extra``, where ``loss_rl = -mean min(rho A, clip(rho, 1 - 0.2, 1 + 0.2) A)``,
    ``rho = pi(a|s) / pi_old(a|s)``, and ``extra`` is the method's term (DaCoRL's distillation,
-   CRL-Unsup's EWC) recomputed on every epoch. Gradient-norm clipping only when
-   ``max_grad_norm > 0`` (off by default, as in LLIRL).
+   CRL-Unsup's EWC) recomputed on every epoch. The gradient norm is clipped to
+   ``max_grad_norm`` (1.0, as LLIRL's ``learner.step(..., clip=True)``; 0 turns it off).
 
 Logged (floats; the per-epoch ones are those of the last epoch, measured on its forward pass
 before its optimiser step, as CleanRL does):
@@ -58,6 +58,10 @@ class LinearFeatureBaseline:
         x = baseline_features(obs)[mask]
         y = returns[mask]
         xtx, xty = x.T @ x, x.T @ y
+        if not (np.isfinite(xtx).all() and np.isfinite(xty).all()):
+            # OpenBLAS's lstsq never returns on inf/NaN input (a hang, not an error)
+            raise FloatingPointError("PPO baseline: non-finite observations or returns (the "
+                                     "simulation diverged)")
         ridge = self.ridge
         eye = np.eye(len(xtx))
         # Raise the ridge (as LLIRL does) if the normal equations are too ill-posed to solve.

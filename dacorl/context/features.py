@@ -22,6 +22,9 @@ class Exploration:
     features: np.ndarray  # (N, obs_dim)
     rollout: Rollout
     episodes: int
+    #: positions of the raw observation's entries in the augmented one (``obs[..., raw_index]``
+    #: is the raw observation, task parameters removed; LLIRL's environment models use it)
+    raw_index: np.ndarray | None = None
 
     @property
     def num_tasks(self) -> int:
@@ -50,5 +53,6 @@ def explore(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: 
     counts = ro.mask.sum(axis=0) + 1
     sums = sums.reshape(n, episodes, -1).sum(axis=1)
     counts = counts.reshape(n, episodes).sum(axis=1)
-    return Exploration(sums / counts[:, None], ro, episodes)
+    raw_index = np.argsort(perm)[:family.raw_obs_dim]  # inverts AugmentedBatch.augment
+    return Exploration(sums / counts[:, None], ro, episodes, raw_index)
 

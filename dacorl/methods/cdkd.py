@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from dacorl.context.replay import detect, run_features
+from dacorl.envs import make_family
 from dacorl.methods.multihead import MultiHeadMethod
+from dacorl.tasks import sequence_from_config
 
 
 class SequentialKMeans:
@@ -63,20 +66,23 @@ class SequentialKMeans:
         return int(np.argmin(d))
 
 
-def resolve_num_contexts(cfg) -> int:
-    """``method.num_contexts`` if set, else the per-env default ``method.num_contexts_per_env``."""
-    m = cfg.method
-    if m.num_contexts is not None:
-        return int(m.num_contexts)
-    table = m.num_contexts_per_env
-    if cfg.env.name not in table:
-        raise ValueError(f"method.num_contexts has no default for env {cfg.env.name!r} "
-                         f"(defaults for: {', '.join(table)}); set method.num_contexts=K")
-    return int(table[cfg.env.name])
+def resolve_num_contexts(cfg) -> tuple[int, str]:
+    """K and where it came from: ``method.num_contexts`` if an integer (``"fixed"``), else
+    (``auto``) the number of contexts DaCoRL's detector forms on this run's sequence with the
+    same alpha, sigma and exploration stream (paper l.485: "consistent with that automatically
+    detected by DaCoRL"), replayed here without training."""
+    k = cfg.method.num_contexts
+    if k != "auto":
+        return int(k), "fixed"
+    family = make_family(cfg.env)
+    seq = sequence_from_config(family, cfg.tasks)
+    feats = run_features(family, seq.params, seq.perm, cfg.context.feature_episodes, cfg.seed)
+    return detect(feats, cfg.context.alpha, cfg.context.sigma).num_contexts, "auto"
 
 
 class CDKD(MultiHeadMethod):
-    def __init__(self, cfg, obs_dim: int, act_dim: int, k: int, rng: np.random.Generator):
+    def __init__(self, cfg, obs_dim: int, act_dim: int, k: int, rng: np.random.Generator,
+                 k_source: str = "fixed"):
         # expandable=True only so that the head follows the context label; with K heads in
         # place from the start no expansion ever happens.
         super().__init__(cfg, obs_dim, act_dim, SequentialKMeans(k), expandable=True,
@@ -84,10 +90,13 @@ class CDKD(MultiHeadMethod):
         for _ in range(k - 1):
             self.policy.add_head()  # fresh random weights: K independent heads
             self.algo.add_params(self.policy.heads[-1].parameters())
+        self.k_source = k_source
 
     def summary_extra(self):
-        return {"cdkd": {"K": self.contexts.k, "counts": self.contexts.counts.tolist()}}
+        return {"cdkd": {"K": self.contexts.k, "K_source": self.k_source,
+                         "counts": self.contexts.counts.tolist()}}
 
 
 def build_cdkd(cfg, obs_dim, act_dim, rng):
-    return CDKD(cfg, obs_dim, act_dim, resolve_num_contexts(cfg), rng)
+    k, source = resolve_num_contexts(cfg)
+    return CDKD(cfg, obs_dim, act_dim, k, rng, source)

@@ -1,54 +1,52 @@
 """LLIRL (Wang et al. 2021): a CRP mixture of environment models, one policy per cluster.
 
-Per task (SPEC 4, pinned where silent by the public LLIRL code, ``env_clustering.py``):
+What LLIRL does here (SPEC 4; where SPEC is silent, facts from the authors' public code,
+``env_clustering.py`` and ``myrllib/mixture``; docs/llirl.md has the measurements):
 
-1. windows of H = 4 consecutive (state, action) pairs from the task's random-policy episodes
-   (the runner's :class:`Exploration`) and their targets: the H rewards (reward type), the H
-   next observations (next_state) or both; a random ``holdout`` share (0.3) of them is held out;
-2. likelihood of windows under model k: mean over windows of N(residual; 0, sigma^2 I);
-3. E-step: posterior ∝ CRP prior (cluster counts; the concentration for a new cluster) x the
-   likelihood of the held-out windows under each component *fitted to the other windows*:
-   the new cluster is a copy of the shared initial model fitted to the task alone; an existing
-   cluster k is fitted to the task and, in every minibatch, as many of its own past windows
-   (its replay). The fit is ``fit_epochs`` (2) epochs of Adam at lr 1e-3;
-4. M-step: every fitted model moves by its posterior x its fitted displacement;
-5. the new cluster joins the library iff it has the highest posterior (as in LLIRL's code);
-   the label is the argmax likelihood (held-out windows) after EM over the library; the task's
-   windows join the label's replay.
+- *Data.* A task's random-policy episodes (the runner's :class:`Exploration`, 16 episodes) are
+  cut into windows of H = 4 consecutive (state, action) pairs, one starting at every step
+  (``window_stride`` 1, as LLIRL's ``construct_env_io``); the target is the window's rewards
+  (Type I, MuJoCo), next states (Type II) or both (Type III). The states are the RAW
+  observations, the task parameters removed (``Exploration.raw_index``): LLIRL's models never
+  see the task parameters; with them in the input one model predicts every task and the
+  clustering collapses. The policies keep the augmented observation (paper l.461).
+- *Models.* 2 x 200 ReLU MLPs. The first task's model is trained by LLIRL's nominal training
+  (``init_epochs`` = 10 epochs of Adam, lr 1e-3, batch 32).
+- *Shared initial model* (the new cluster's starting point). LLIRL pre-trains it on the first
+  20 tasks of the sequence, a look-ahead. Here it is trained on the tasks seen so far: the
+  nominal training on the first task, then after every task one epoch's worth of Adam steps
+  (as many as the task has minibatches) on minibatches drawn uniformly from a reservoir sample
+  (``shared_pool`` windows) of the windows of every task seen so far. It never sees a task
+  before that task has been clustered.
+- *One EM step per task* (``variant: original``, SPEC 4). E: likelihood of the task under model k =
+  mean over windows of N(residual; 0, sigma^2 I), sigma 0.25; prior = CRP with concentration
+  1.0 over the existing clusters (their task counts) and one new cluster (a copy of the shared
+  model); posterior = prior x likelihood over the K + 1. The new cluster joins the library iff
+  it is the posterior's argmax (as LLIRL's code decides it, before EM). M: every model of the
+  library gets one epoch of Adam on the task's windows at lr 1e-3 x its posterior (renormalised
+  over the library; a fresh optimiser per M-step, as LLIRL). Label = argmax likelihood after
+  EM; the task counts for its label (a new cluster that lost the label is dropped: it would
+  hold no task).
+- *A new cluster's policy* is a copy of a uniformly chosen existing policy; the first is fresh.
+- *Test time.* Each test task's cluster is inferred the same way, argmax likelihood over the
+  library of its exploration windows (no update); its policy acts.
 
-Why these rules, where LLIRL's code does otherwise:
+Where this departs from LLIRL's code, besides the shared model: the posterior is Bayes' rule
+in log space (LLIRL's code softmax-normalises the linear likelihood values, with a
+temperature of 1 before EM and 100 in the EM step); the CRP counts are the labels (LLIRL's
+code counts the pre-EM selection, which can differ from the label).
 
-- *Fitted held-out likelihood* (3). LLIRL scores the new cluster with the shared model as it
-  is, pre-trained on the first 20 tasks of the sequence (look-ahead). Trained on the tasks seen
-  so far instead, the shared model is, while K = 1, a model of exactly cluster 0's tasks: the
-  new-cluster candidate and cluster 0 tie and a new cluster is never opened. More generally a
-  point estimate "as is" is a poor stand-in for the CRP's new-table term, the predictive of the
-  task under a fresh component: a task of a new cluster is explained by no existing model, nor
-  by the average of them. Scoring each component by how well it predicts held-out windows of
-  the task once fitted to the rest is that predictive, p(D_val | D_fit, component), for the new
-  cluster and the existing ones alike; held-out windows keep the freshly fitted candidate from
-  winning by fitting noise (the split follows LLIRL's ``Task`` class, ratio 0.7).
-- *Existing clusters fit with their own windows* (3). A cluster's model must go on explaining
-  the tasks already assigned to it (the M-step of a mixture maximises the likelihood of all of
-  a component's data, not just the newest task's): half of each of its minibatches is its own
-  windows (the newest ``replay_windows``). That is what breaks the K = 1 tie: cluster 0 cannot
-  bend to a task that its own tasks contradict, the fresh candidate can. The clusters fitted
-  are the ``fit_clusters`` (1) of highest posterior as they are; the others would move by a
-  negligible posterior anyway (cost: one extra model per task instead of K).
-- *Two epochs, posterior x displacement* (3, 4). SPEC's M-step is one epoch at lr 1e-3 x the
-  posterior. With one epoch from the shared model a new cluster's fit does not overtake an
-  existing model on the synthetic three-function test; two do. Scaling the displacement of the
-  full-lr fit by the posterior equals the lr x posterior epochs to first order in the lr and
-  spares a second pass. The label then agrees with the posterior's winner.
-- *Added iff highest posterior* (5): LLIRL's code adds the candidate by the posterior before
-  EM and labels by likelihood after; labelling alone lets near-ties of likelihood (every model
-  explains a navigation task about equally: the task parameters are in the observation) open a
-  new cluster at every step, the CRP prior ignored.
-- *Shared initial model*: trained, in the E-step's stacked call, on the task and all kept
-  windows (the tasks seen so far, never later ones): a generalist that new clusters start from.
+``variant: product`` (the default) changes one thing: a task's likelihood under a model is
+the *product* over its windows of N(residual; 0, sigma^2 I) (the sum of the window log
+densities) instead of their mean, everywhere (E-step, label, test time). Why: the log of a
+mean of densities is bounded by the best-fitting windows (a few nats between any two models
+on navigation), while the CRP prior of a cluster of n tasks grows as log n; the original's
+posterior is then the prior's, and one cluster takes almost every task (docs/llirl.md: K 1-3,
+ARI ~0 on every navigation type). The product is the likelihood of all the windows; it has no
+parameter of its own.
 
-All models live in stacked weight tensors (one batched matmul for K models) with a hand-written
-Adam that takes a learning rate per model: exact per-model Adam, at the cost of one model.
+All models live in stacked weight tensors (one batched matmul for K models) with a
+hand-written Adam that takes a learning rate per model: exact per-model Adam.
 """
 
 from __future__ import annotations
@@ -59,15 +57,23 @@ import numpy as np
 import torch
 
 from dacorl.algos import make_algo
-from dacorl.context.features import Exploration
 from dacorl.methods.base import Method
+from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS
 from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
 
-TARGETS = ("reward", "next_state", "both")
+TARGETS, VARIANTS = LLIRL_TARGETS, LLIRL_VARIANTS
 
 
 # ---- data ------------------------------------------------------------------------------------
+def raw_rollout(rollout: Rollout, raw_index: np.ndarray | None) -> Rollout:
+    """The rollout with its observations reduced to the raw observation (no task parameters)."""
+    if raw_index is None:
+        raise ValueError("LLIRL needs the raw observation: the Exploration has no raw_index")
+    return Rollout(rollout.obs[..., raw_index], rollout.actions, rollout.rewards, rollout.mask,
+                   rollout.last_obs[..., raw_index])
+
+
 def make_windows(rollout: Rollout, horizon: int, target: str,
                  stride: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Model inputs, targets and the episode (column) of every window of ``horizon`` steps.
@@ -155,50 +161,33 @@ class ModelStack:
                 / (2 * sigma**2) + const) for i in range(0, len(x), chunk)]
         return torch.cat(out, dim=1)
 
-    def log_likelihood(self, x: torch.Tensor, y: torch.Tensor, sigma: float) -> np.ndarray:
-        """log of the mean over windows of the window densities, per model (K,)."""
+    def log_likelihood(self, x: torch.Tensor, y: torch.Tensor, sigma: float,
+                       product: bool = False) -> np.ndarray:
+        """Per model (K,): log of the mean over windows of the window densities (LLIRL's), or
+        with ``product`` log of their product (the sum of the window log densities)."""
         lw = self.window_log_density(x, y, sigma).double()
+        if product:
+            return lw.sum(dim=1).numpy()
         return (torch.logsumexp(lw, dim=1) - math.log(lw.shape[1])).numpy()
 
-    def fit_epoch(self, x: torch.Tensor, y: torch.Tensor, lr: np.ndarray, batch: int,
-                  rng: np.random.Generator, replay: list | None = None, replay_batch: int = 0,
-                  betas=(0.9, 0.999), eps: float = 1e-8) -> float:
-        """One epoch of minibatch Adam on the MSE over ``x``, model k at learning rate ``lr[k]``.
+    def fit(self, x: torch.Tensor, y: torch.Tensor, lr: np.ndarray, batch: int,
+            order: np.ndarray, betas=(0.9, 0.999), eps: float = 1e-8) -> float:
+        """Minibatch Adam on the MSE, model k at learning rate ``lr[k]``, over the rows of
+        ``x``/``y`` in ``order`` (a permutation: one epoch), ``batch`` rows per step.
 
-        ``replay[k]``, if given and not None, is model k's own ``(x, y)`` windows: every step
-        adds ``replay_batch`` of them, drawn with replacement, to model k's minibatch, at the
-        same weight as the task's (the model keeps explaining its cluster while it fits).
         Adam starts from zero moments every call (LLIRL makes a new optimiser per M-step),
         so the step counts agree across models and one stacked update is exact per model.
+        Returns the mean loss over steps and models.
         """
-        k = self.size
         lr_t = torch.as_tensor(np.asarray(lr, dtype=np.float32)).view(-1, 1, 1)
-        use_replay = replay is not None and replay_batch > 0 and any(
-            r is not None for r in replay)
-        if use_replay:
-            # the replay half: model k's windows, or the task's at weight 0 for a model without
-            w_rep = torch.tensor([0.0 if r is None else 1.0 for r in replay]).view(-1, 1)
-            replay = [(x, y) if r is None else r for r in replay]
         ps = [p.clone().requires_grad_(True) for p in self.params]
         m = [torch.zeros_like(p) for p in ps]
         v = [torch.zeros_like(p) for p in ps]
-        order = rng.permutation(len(x))
         losses = []
-        for step, i in enumerate(range(0, len(x), batch), start=1):
+        for step, i in enumerate(range(0, len(order), batch), start=1):
             idx = torch.from_numpy(order[i:i + batch])
-            if use_replay:
-                picks = [torch.from_numpy(rng.integers(len(rx), size=replay_batch))
-                         for rx, _ in replay]
-                rx = torch.stack([r[0][j] for r, j in zip(replay, picks, strict=True)])
-                ry = torch.stack([r[1][j] for r, j in zip(replay, picks, strict=True)])
-                xs = torch.cat([x[idx].expand(k, -1, -1), rx], 1)
-                ys = torch.cat([y[idx].expand(k, -1, -1), ry], 1)
-                w = torch.cat([torch.ones(k, len(idx)), w_rep.expand(k, replay_batch)], 1)
-                err2 = (self.forward(xs, ps) - ys).pow(2).mean(-1)
-                loss_k = (err2 * w).sum(1) / w.sum(1)
-            else:
-                err = self.forward(x[idx], ps) - y[idx]
-                loss_k = err.pow(2).mean(dim=(1, 2))  # MSE per model
+            err = self.forward(x[idx], ps) - y[idx]
+            loss_k = err.pow(2).mean(dim=(1, 2))  # MSE per model (LLIRL's nn.MSELoss)
             grads = torch.autograd.grad(loss_k.sum(), ps)  # models do not share weights
             losses.append(loss_k.detach())
             c1, c2 = 1 - betas[0] ** step, 1 - betas[1] ** step
@@ -213,118 +202,148 @@ class ModelStack:
 
 
 class ModelLibrary:
-    """The CRP mixture of environment models with its shared initial model (one EM step per
-    task, rules in the module docstring). Pure of any policy: usable and testable on its own."""
+    """The CRP mixture of environment models and its shared initial model: one EM step per
+    task (rules in the module docstring). Pure of any policy: usable and testable on its own."""
 
     def __init__(self, n_in: int, n_out: int, *, hidden: int, sigma: float,
-                 concentration: float, lr: float, batch: int, rng: np.random.Generator,
-                 holdout: float = 0.3, fit_epochs: int = 2, fit_clusters: int = 1,
-                 replay_windows: int = 2048, replay_batch: int = 32):
-        self.sigma, self.alpha, self.lr, self.batch = float(sigma), float(concentration), lr, batch
-        if not 0.0 < holdout < 1.0:
-            raise ValueError(f"method.holdout must be in (0, 1) (got {holdout})")
-        if fit_epochs < 1 or fit_clusters < 1 or replay_windows < 1 or replay_batch < 1:
-            raise ValueError("method.fit_epochs, fit_clusters, replay_windows and replay_batch "
+                 concentration: float, lr: float, batch: int, init_epochs: int,
+                 shared_pool: int, rng: np.random.Generator, variant: str = "original"):
+        if variant not in VARIANTS:
+            raise ValueError(f"method.variant must be one of: {', '.join(VARIANTS)} "
+                             f"(got {variant!r})")
+        if init_epochs < 1 or shared_pool < 1 or batch < 1:
+            raise ValueError("method.init_epochs, method.shared_pool and method.model_batch "
                              "must be >= 1")
-        self.holdout = float(holdout)
-        self.fit_epochs, self.fit_clusters = int(fit_epochs), int(fit_clusters)
-        self.replay_windows, self.replay_batch = int(replay_windows), int(replay_batch)
+        self.n_in, self.n_out, self.hidden = n_in, n_out, hidden
+        self.sigma, self.alpha, self.lr, self.batch = float(sigma), float(concentration), lr, batch
+        self.init_epochs, self.variant = int(init_epochs), variant
+        self.product = variant == "product"  # the likelihood: product over the windows
         self.rng = rng
         self.models = ModelStack([])
-        self.shared = ModelStack.init(1, n_in, n_out, hidden)
+        self.shared = ModelStack([])  # made at the first task
         self.counts: list[float] = []
-        self.replay: list[tuple[torch.Tensor, torch.Tensor]] = []  # per cluster: its windows
+        # reservoir sample of the windows of every task seen so far (the shared model's data)
+        self.pool_x = torch.zeros(int(shared_pool), n_in)
+        self.pool_y = torch.zeros(int(shared_pool), n_out)
+        self.pool_seen = 0
+        self.uids: list[int] = []  # per model, renewed whenever its parameters change
+        self.next_uid = 0
         self.last: dict = {}
 
     @property
     def num_clusters(self) -> int:
         return self.models.size
 
-    def _seen(self) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """Every cluster's kept windows: the shared model's replay (the tasks seen so far)."""
-        if not self.replay:
-            return None
-        return torch.cat([r[0] for r in self.replay]), torch.cat([r[1] for r in self.replay])
+    # -- the shared initial model ---------------------------------------------------------
+    def _pool_add(self, x: torch.Tensor, y: torch.Tensor) -> None:
+        """Reservoir sampling (Algorithm R): the pool stays a uniform sample of all windows."""
+        cap, n = len(self.pool_x), self.pool_seen
+        pos = n + np.arange(len(x))  # global index of each new window
+        slot = np.where(pos < cap, pos, self.rng.integers(0, pos + 1))
+        keep = slot < cap
+        # a slot drawn twice in this batch holds the later window, as the sequential algorithm
+        slot, rows = slot[keep], np.flatnonzero(keep)
+        last = {int(s): int(r) for s, r in zip(slot, rows, strict=True)}
+        s_idx = torch.tensor(list(last.keys()), dtype=torch.long)
+        r_idx = torch.tensor(list(last.values()), dtype=torch.long)
+        self.pool_x[s_idx], self.pool_y[s_idx] = x[r_idx], y[r_idx]
+        self.pool_seen = n + len(x)
 
-    def _keep(self, z: int, x: torch.Tensor, y: torch.Tensor) -> None:
-        """Add a task's windows to cluster z's replay (the newest ``replay_windows`` kept)."""
-        if z == len(self.replay):
-            self.replay.append((x[:0], y[:0]))
-        rx, ry = self.replay[z]
-        n = self.replay_windows
-        self.replay[z] = (torch.cat([rx, x])[-n:], torch.cat([ry, y])[-n:])
+    def _train_shared(self, x: torch.Tensor, y: torch.Tensor) -> None:
+        """After a task: the shared model learns the tasks seen so far (this one included)."""
+        self._pool_add(x, y)
+        n = min(self.pool_seen, len(self.pool_x))
+        order = self.rng.integers(0, n, size=len(x))  # one task-epoch of uniform pool draws
+        self.shared.fit(self.pool_x[:n], self.pool_y[:n], [self.lr], self.batch, order)
+
+    # -- clustering -------------------------------------------------------------------------
+    def _ll(self, stack: ModelStack, x: torch.Tensor, y: torch.Tensor) -> np.ndarray:
+        """The task's log-likelihood under each model of ``stack``, by the variant's rule."""
+        return stack.log_likelihood(x, y, self.sigma, product=self.product)
+
+    def _log_prior(self) -> np.ndarray:
+        """CRP over the K existing clusters (task counts) and a new one (concentration)."""
+        w = np.append(self.counts, self.alpha)
+        return np.log(w) - np.log(w.sum())
+
+    def _uid(self) -> int:
+        self.next_uid += 1
+        return self.next_uid
 
     def assign(self, x: np.ndarray, y: np.ndarray) -> tuple[int, bool]:
         """One EM step on one task's windows; returns (label, whether a cluster was added)."""
         xt, yt = torch.from_numpy(x), torch.from_numpy(y)
         k = self.num_clusters
-        perm = self.rng.permutation(len(xt))
-        n_val = min(len(xt) - 1, max(1, int(round(self.holdout * len(xt)))))
-        val, fit = torch.from_numpy(perm[:n_val]), torch.from_numpy(perm[n_val:])
-        xf, yf, xv, yv = xt[fit], yt[fit], xt[val], yt[val]
+        if k == 0:  # the first task: LLIRL's nominal training of cluster 0's model and, on
+            # the only task seen, of the shared model (fresh ones, trained side by side)
+            pair = ModelStack.init(2, self.n_in, self.n_out, self.hidden)
+            for _ in range(self.init_epochs):
+                loss = pair.fit(xt, yt, [self.lr] * 2, self.batch, self.rng.permutation(len(xt)))
+            self.models, self.shared = pair.select([0]), pair.select([1])
+            self.counts, self.uids = [1.0], [self._uid()]
+            self._pool_add(xt, yt)
+            self.last = {"posterior": [1.0], "log_likelihood":
+                         self._ll(self.models, xt, yt).tolist(), "model_loss": loss}
+            return 0, True
         cand = ModelStack.concat([self.models, self.shared.select([0])])  # K clusters + new
-        replay = [*self.replay, None]  # the new cluster has no windows of its own yet
-        log_prior = np.log(np.append(self.counts, self.alpha))  # CRP: counts, concentration
-        # E-step: likelihood of the held-out windows under each component fitted to the fit
-        # windows (cluster k anchored on its own windows, the new one on the task alone).
-        # Only the fit_clusters existing clusters of highest posterior as they are get
-        # fitted; the others keep their as-is likelihood. The shared model trains in the
-        # same stacked call on the task and the seen windows (the tasks seen so far).
-        log_lik_asis = cand.log_likelihood(xv, yv, self.sigma)
-        log_lik = log_lik_asis.copy()
-        top = np.argsort(-(log_prior + log_lik_asis)[:k], kind="stable")[:self.fit_clusters]
-        fit_idx = [*top.tolist(), k]
-        trial = ModelStack.concat([cand.select(fit_idx), self.shared])
-        losses = [trial.fit_epoch(xf, yf, np.full(len(fit_idx) + 1, self.lr), self.batch,
-                                  self.rng, [*(replay[i] for i in fit_idx), self._seen()],
-                                  self.replay_batch) for _ in range(self.fit_epochs)]
-        fitted = trial.select(list(range(len(fit_idx))))
-        self.shared = trial.select([len(fit_idx)])
-        log_lik[fit_idx] = fitted.log_likelihood(xv, yv, self.sigma)
-        log_post = log_prior + log_lik
+        # E-step: posterior over the K clusters and the new one
+        log_lik = self._ll(cand, xt, yt)
+        log_post = self._log_prior() + log_lik
         post = np.exp(log_post - log_post.max())
         post /= post.sum()
-        # M-step: each fitted model moves by its posterior x its full-lr displacement (= the
-        # same epochs at lr x posterior, to first order in the lr; unfitted clusters have a
-        # negligible posterior and stay)
-        w = torch.from_numpy(post[fit_idx].astype(np.float32))
-        idx = torch.tensor(fit_idx)
+        added = int(np.argmax(post)) == k  # the new cluster joins iff it is the MAP
+        n = k + 1 if added else k
+        # M-step: one epoch of Adam on the task at lr x posterior (renormalised over the
+        # library). A model whose learning rate is 0 in float32 (the posterior underflowed)
+        # would not move: it is left out of the stacked fit, exactly.
+        lr = (self.lr * post[:n] / post[:n].sum()).astype(np.float32)
+        moved = np.flatnonzero(lr > 0)
+        fitted = cand.select(moved.tolist())
+        loss = fitted.fit(xt, yt, lr[moved], self.batch, self.rng.permutation(len(xt)))
         for p_all, p_fit in zip(cand.params, fitted.params, strict=True):
-            p0 = p_all[idx]
-            p_all[idx] = p0 + w.view(-1, *([1] * (p0.dim() - 1))) * (p_fit - p0)
-        # the new cluster joins the library iff it has the highest posterior (LLIRL's code);
-        # the label is the argmax likelihood after EM over the library
-        lib = cand if int(np.argmax(post)) == k else cand.select(list(range(k)))
-        log_lik_after = lib.log_likelihood(xv, yv, self.sigma)
-        z = int(np.argmax(log_lik_after))
-        added = z == k  # (a new cluster that lost the label would stay empty: dropped)
+            p_all[torch.from_numpy(moved)] = p_fit
+        log_lik_after = log_lik[:n].copy()
+        log_lik_after[moved] = self._ll(fitted, xt, yt)
+        z = int(np.argmax(log_lik_after))  # the label: argmax likelihood after EM
+        uids = [*self.uids, self._uid()][:n]
+        for i in moved:
+            uids[i] = self._uid()  # its parameters changed: cached likelihoods are stale
+        if added and z != k:  # a new cluster that lost the label would hold no task
+            n, added, log_lik_after, uids = k, False, log_lik_after[:k], uids[:k]
+        self.models, self.uids = cand.select(list(range(n))), uids
         if added:
-            self.models = cand
             self.counts.append(0.0)
-        else:
-            self.models = cand.select(list(range(k)))
-            log_lik_after = log_lik_after[:k]
         self.counts[z] += 1.0
-        self._keep(z, xt, yt)
+        self._train_shared(xt, yt)
         self.last = {"posterior": post.tolist(), "log_likelihood": log_lik_after.tolist(),
-                     "log_likelihood_before": log_lik_asis.tolist(),
-                     "log_likelihood_fitted": log_lik.tolist(),
-                     "model_loss": float(losses[-1])}
+                     "log_likelihood_before": log_lik.tolist(), "model_loss": loss}
         return z, added
 
     def infer(self, x: np.ndarray, y: np.ndarray) -> int:
         """Argmax likelihood cluster of one task's windows, no update."""
-        ll = self.models.log_likelihood(torch.from_numpy(x), torch.from_numpy(y), self.sigma)
+        ll = self._ll(self.models, torch.from_numpy(x), torch.from_numpy(y))
         return int(np.argmax(ll))
 
-    def infer_many(self, x: np.ndarray, y: np.ndarray, n_tasks: int) -> np.ndarray:
-        """Argmax likelihood clusters of ``n_tasks`` tasks with the same number of windows
-        each, stored task-major in ``x``/``y``."""
-        lw = self.models.window_log_density(torch.from_numpy(x), torch.from_numpy(y),
-                                            self.sigma).double()
-        lw = lw.view(lw.shape[0], n_tasks, -1)
-        ll = torch.logsumexp(lw, dim=2)  # the 1/W of the mean is common to all models
-        return ll.argmax(dim=0).numpy()
+    def infer_many(self, x: np.ndarray, y: np.ndarray, task: np.ndarray, n_tasks: int,
+                   cache: dict | None = None) -> np.ndarray:
+        """Argmax likelihood cluster of each of ``n_tasks`` tasks; ``task[i]`` is the task of
+        window i. ``cache`` (model uid -> per-task log-likelihoods, for this same data) spares
+        recomputing the models that have not changed since."""
+        cache = {} if cache is None else cache
+        todo = [i for i, u in enumerate(self.uids) if u not in cache]
+        if todo:
+            lw = self.models.select(todo).window_log_density(
+                torch.from_numpy(x), torch.from_numpy(y), self.sigma).double()
+            for j, i in enumerate(todo):
+                ll = np.empty(n_tasks)
+                for t in range(n_tasks):
+                    lw_t = lw[j, torch.from_numpy(np.flatnonzero(task == t))]
+                    # (the 1/W of the mean is common to all models of one task)
+                    ll[t] = lw_t.sum() if self.product else torch.logsumexp(lw_t, dim=0)
+                cache[self.uids[i]] = ll
+        for u in set(cache) - set(self.uids):
+            del cache[u]
+        return np.stack([cache[u] for u in self.uids]).argmax(axis=0)
 
 
 # ---- the method ------------------------------------------------------------------------------
@@ -349,26 +368,39 @@ class LLIRL(Method):
         self.rng = rng
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.H = int(m.window)
-        self.target = resolve_target(cfg)
-        n_in = self.H * (obs_dim + act_dim)
-        n_out = self.H * ({"reward": 1, "next_state": obs_dim, "both": 1 + obs_dim}[self.target])
         self.stride = int(m.window_stride)
-        self.library = ModelLibrary(n_in, n_out, hidden=int(m.model_hidden),
-                                    sigma=float(m.sigma), concentration=float(m.concentration),
-                                    lr=float(m.model_lr), batch=int(m.model_batch), rng=rng,
-                                    holdout=float(m.holdout), fit_epochs=int(m.fit_epochs),
-                                    fit_clusters=int(m.fit_clusters),
-                                    replay_windows=int(m.replay_windows),
-                                    replay_batch=int(m.replay_batch))
+        if self.H < 1 or self.stride < 1:
+            raise ValueError("method.window and method.window_stride must be >= 1")
+        self.target = resolve_target(cfg)
+        if self.target not in TARGETS:
+            raise ValueError(f"method.target must be one of: {', '.join(TARGETS)} "
+                             f"(got {self.target!r})")
+        if m.variant not in VARIANTS:
+            raise ValueError(f"method.variant must be one of: {', '.join(VARIANTS)} "
+                             f"(got {m.variant!r})")
+        self.library: ModelLibrary | None = None  # sized by the raw observation, at task 1
         self.policies: list[MultiHeadPolicy] = []
         self.algos = []
         self.current = 0
-        self._version = 0  # bumps whenever the library changes: cached test keys go stale
         self._sel_cache: dict[int, dict] = {}
 
     @property
     def num_contexts(self) -> int:
-        return self.library.num_clusters
+        return 0 if self.library is None else self.library.num_clusters
+
+    def _windows(self, rollout: Rollout, raw_index) -> tuple[np.ndarray, np.ndarray,
+                                                              np.ndarray]:
+        return make_windows(raw_rollout(rollout, raw_index), self.H, self.target, self.stride)
+
+    def _make_library(self, raw_dim: int) -> ModelLibrary:
+        m = self.cfg.method
+        n_in = self.H * (raw_dim + self.act_dim)
+        n_out = self.H * {"reward": 1, "next_state": raw_dim, "both": 1 + raw_dim}[self.target]
+        return ModelLibrary(n_in, n_out, hidden=int(m.model_hidden), sigma=float(m.sigma),
+                            concentration=float(m.concentration), lr=float(m.model_lr),
+                            batch=int(m.model_batch), init_epochs=int(m.init_epochs),
+                            shared_pool=int(m.shared_pool), rng=self.rng,
+                            variant=str(m.variant))
 
     def _add_policy(self) -> None:
         policy = MultiHeadPolicy(self.obs_dim, self.act_dim, hidden=self.cfg.algo.hidden)
@@ -380,15 +412,15 @@ class LLIRL(Method):
         self.algos.append(make_algo(self.cfg.algo, policy))
 
     def start_period(self, period, exploration, label):
-        x, y, _ = make_windows(exploration.task_rollout(0), self.H, self.target,
-                               self.stride)
+        if self.library is None:
+            self.library = self._make_library(len(exploration.raw_index))
+        x, y, _ = self._windows(exploration.task_rollout(0), exploration.raw_index)
         z, added = self.library.assign(x, y)
         if added:
             self._add_policy()
             self.events.append(("new_cluster", f"cluster {z} added (K={self.num_contexts})"))
         self.current = z
         self.assignments.append(z)
-        self._version += 1
         return z
 
     def act(self, obs, rng):
@@ -397,35 +429,20 @@ class LLIRL(Method):
     def update(self, rollout):
         return self.algos[self.current].update(rollout, 0, None)
 
-    def _test_windows(self, exploration: Exploration) -> tuple[np.ndarray, np.ndarray]:
-        """A fixed subsample of ``test_windows`` windows per task (with replacement only when
-        a task has fewer): the mean over windows at a fraction of the cost, every test."""
-        n_w = int(self.cfg.method.test_windows)
-        x, y, cols = make_windows(exploration.rollout, self.H, self.target, self.stride)
-        task = cols // exploration.episodes
-        rng = np.random.default_rng([int(self.cfg.seed), 7])
-        picks = []
-        for i in range(exploration.num_tasks):
-            rows = np.flatnonzero(task == i)
-            if n_w <= 0:
-                raise ValueError("method.test_windows must be >= 1")
-            picks.append(rng.choice(rows, n_w, replace=len(rows) < n_w))
-        idx = np.concatenate(picks)
-        return x[idx], y[idx]
-
     def select(self, exploration, labels):
-        # The runner passes the same Exploration at every test (computed once per run); its
-        # windows are cut once, and the keys recomputed only after the library changed.
+        # The runner passes the same Exploration at every test (computed once per run): its
+        # windows are cut once and each model's likelihoods computed once per parameter state.
         cached = self._sel_cache.get(id(exploration))
         if cached is None or cached["exploration"] is not exploration:
-            x, y = self._test_windows(exploration)
-            cached = {"exploration": exploration, "x": x, "y": y, "version": -1}
+            x, y, cols = self._windows(exploration.rollout, exploration.raw_index)
+            cached = {"exploration": exploration, "x": x, "y": y,
+                      "task": cols // exploration.episodes, "ll": {}}
             self._sel_cache[id(exploration)] = cached
-        if cached["version"] != self._version:
-            cached["keys"] = self.library.infer_many(cached["x"], cached["y"],
-                                                     exploration.num_tasks)
-            cached["version"] = self._version
-        return cached["keys"]
+        return self.library.infer_many(cached["x"], cached["y"], cached["task"],
+                                       exploration.num_tasks, cached["ll"])
+
+    def __getstate__(self):  # checkpoints: the selection cache is rebuilt on demand
+        return {**self.__dict__, "_sel_cache": {}}
 
     def act_selected(self, obs, keys, rng, deterministic):
         keys = np.asarray(keys)
@@ -436,15 +453,73 @@ class LLIRL(Method):
         return out
 
     def context_state(self):
-        last = self.library.last
-        return {"num_contexts": self.num_contexts, "counts": list(self.library.counts),
+        last = {} if self.library is None else self.library.last
+        return {"num_contexts": self.num_contexts,
+                "counts": [] if self.library is None else list(self.library.counts),
                 "posterior": last.get("posterior", []),
                 "log_likelihood": last.get("log_likelihood", [])}
 
     def summary_extra(self):
         return {"llirl": {"target": self.target, "window": self.H,
-                          "cluster_counts": list(self.library.counts)}}
+                          "variant": str(self.cfg.method.variant),
+                          "cluster_counts": [] if self.library is None
+                          else list(self.library.counts)}}
 
 
 def build_llirl(cfg, obs_dim, act_dim, rng):
     return LLIRL(cfg, obs_dim, act_dim, rng)
+
+
+# ---- clustering only, as a run does it (docs/llirl.md) ------------------------------------
+def cluster_sequence(cfg) -> dict:
+    """LLIRL's clustering of ``cfg``'s task sequence with the run's streams (torch seed, the
+    method's generator, the context-detection exploration), no policy training: what a run's
+    ``context_assignments`` are. Returns K, ARI, the counts and the assignments."""
+    from dacorl.context import explore
+    from dacorl.context.replay import detection_rng
+    from dacorl.envs import make_family
+    from dacorl.metrics import adjusted_rand_index
+    from dacorl.tasks import sequence_from_config
+
+    family = make_family(cfg.env)
+    seq = sequence_from_config(family, cfg.tasks)
+    torch.manual_seed(cfg.seed)
+    method = LLIRL(cfg, family.obs_dim, family.act_dim, np.random.default_rng([cfg.seed, 1]))
+    feat_rng = detection_rng(cfg.seed)
+    for period in range(seq.num_tasks):
+        expl = explore(family, seq.params[period:period + 1], seq.perm,
+                       cfg.context.feature_episodes, feat_rng)
+        method.start_period(period, expl, int(seq.labels[period]))
+    z = method.assignments
+    return {"env": cfg.env.name, "tasks_seed": int(cfg.tasks.seed),
+            "variant": str(cfg.method.variant), "K": method.num_contexts,
+            "ari": float(adjusted_rand_index(seq.labels, z)),
+            "counts": [int(c) for c in method.library.counts],
+            "assignments": [int(a) for a in z], "labels": seq.labels.tolist()}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m dacorl.methods.llirl env=navigation_type1 tasks.seed=1 [method.variant=..]``:
+    prints the clustering of a run (JSON), in a few seconds instead of a run's minutes."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    from dacorl.config import register_configs
+    from dacorl.threads import use_one_thread
+
+    use_one_thread()
+    register_configs()
+    conf = Path(__file__).resolve().parents[2] / "conf"
+    overrides = ["method=llirl", *(sys.argv[1:] if argv is None else argv)]
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+    out = cluster_sequence(cfg)
+    print(json.dumps({k: out[k] for k in ("env", "tasks_seed", "variant", "K", "ari",
+                                          "counts")}))
+
+
+if __name__ == "__main__":
+    main()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from omegaconf import MISSING
 
@@ -21,15 +22,21 @@ class MethodConfig:
 
 @dataclass
 class DistillMethodConfig(MethodConfig):
-    kd_lambda: float = 1.0
-    distill_current_head: bool = False
+    kd_lambda: float = 0.001  # conf/experiment/select_kd_lambda.yaml
+    distill_current_head: bool = True  # Eq. 13 sums over every head, the trained one included
     distill_states: int = 256
 
 
 @dataclass
 class EWCFamilyDefaults:
+    """One env family's CRL-Unsup values, chosen blind on tasks.seed=1 (docs/crlunsup.md).
+
+    threshold: -5 x 1.4826 x MAD of ``diff`` in a lambda_ewc=0 run (2 significant figures);
+    lambda_ewc: the best R_bar_ave over a factor-10 grid, with that threshold.
+    """
+
     threshold: float = MISSING  # diff = mean(short) - mean(long) below this is a shift
-    lambda_ewc: float = MISSING
+    lambda_ewc: float = MISSING  # weight of sum_k F_k (theta - theta*_k)^2
 
 
 @dataclass
@@ -39,32 +46,45 @@ class CRLUnsupConfig(MethodConfig):
     cooldown: int = 50  # updates after a detection during which no other one can fire
     threshold: float | None = None  # null: per_family[env.family].threshold
     lambda_ewc: float | None = None  # null: per_family[env.family].lambda_ewc
-    per_family: dict[str, EWCFamilyDefaults] = field(default_factory=dict)
+    # Chosen blind on tasks.seed=1 by the rules of docs/crlunsup.md (conf/method/
+    # crlunsup_ewc.yaml carries the same values):
+    # navigation (navigation_type1, 50 tasks, quick): MAD sigma of diff 0.85 -> threshold
+    # -4.2; lambda grid {0.01, 0.1, 1, 10} + the edge step 0.001: R_bar_ave -19.55 (0.001)
+    # > -20.41 > -21.86 > -23.83 > -25.07 (10); lambda 0 (reference) gave -18.97.
+    # locomotion (hopper, 6 tasks, quick): MAD sigma of diff 11.7 -> threshold -59;
+    # lambda grid {0.1, 10} + the edge step 0.01: R_bar_ave -14.53 (0.01) > -15.62 (0.1) >
+    # -21.60 (10); lambda 0 (reference) gave -15.88.
+    per_family: dict[str, EWCFamilyDefaults] = field(default_factory=lambda: {
+        "navigation": EWCFamilyDefaults(threshold=-4.2, lambda_ewc=0.001),
+        "locomotion": EWCFamilyDefaults(threshold=-59.0, lambda_ewc=0.01)})
 
 
 @dataclass
 class CDKDConfig(DistillMethodConfig):
-    num_contexts: int | None = None  # K; null: num_contexts_per_env[env.name]
-    num_contexts_per_env: dict[str, int] = field(default_factory=dict)
+    # K: "auto" = the number of contexts DaCoRL's detector forms on the same sequence with the
+    # same settings and exploration streams (paper l.485); an integer >= 1 fixes K.
+    num_contexts: Any = "auto"
+
+
+#: LLIRL's likelihood variants and model targets (docs/llirl.md)
+LLIRL_VARIANTS = ("original", "product")
+LLIRL_TARGETS = ("reward", "next_state", "both")
 
 
 @dataclass
 class LLIRLConfig(MethodConfig):
-    window: int = 4  # H consecutive (state, action) pairs per model input
-    window_stride: int = 4  # a window starts every this many steps (4: non-overlapping)
+    variant: str = "product"  # product (default) or original (SPEC 4 literally); docs/llirl.md
+    window: int = 4  # H consecutive (raw state, action) pairs per model input
+    window_stride: int = 1  # a window starts every this many steps (LLIRL: every step)
     target: str | None = None  # reward | next_state | both; null: targets[env.name/family]
     targets: dict[str, str] = field(default_factory=dict)
     model_hidden: int = 200
     sigma: float = 0.25  # std of the Gaussian residual likelihood
     concentration: float = 1.0  # CRP concentration
-    model_lr: float = 1e-3  # Adam; the M-step moves each model by posterior x its fit
+    model_lr: float = 1e-3  # Adam; the M-step runs at model_lr x posterior
     model_batch: int = 32
-    holdout: float = 0.3  # share of a task's windows held out to score the fitted components
-    fit_epochs: int = 2  # epochs of the E-step fit of each candidate component
-    fit_clusters: int = 1  # existing clusters fitted per task (highest posterior as they are)
-    replay_windows: int = 2048  # a cluster's own windows kept (the newest) to anchor its fits
-    replay_batch: int = 32  # own windows added to each of a cluster model's minibatches
-    test_windows: int = 32  # windows per test task for test-time cluster inference
+    init_epochs: int = 10  # nominal training of the first task's model (and the shared one)
+    shared_pool: int = 8192  # reservoir of seen windows the shared initial model trains on
 
 
 def register_method_schemas(cs) -> None:

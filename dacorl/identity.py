@@ -1,0 +1,68 @@
+"""A run's identity: the resolved config that defines what it computes, kept in its directory.
+
+``run_identity.json`` is written when a run starts afresh. ``resume=true`` (or a SLURM
+requeue) with a config that differs from it is refused before any work, naming the keys, so an
+interrupted run is never continued as another experiment and labelled as either.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from dacorl.config import ConfigError
+
+IDENTITY = "run_identity.json"
+#: keys that change how a run is watched or started, not what it computes
+VOLATILE = ("progress", "tracking", "resume")
+
+
+def experiment_config(cfg) -> dict:
+    """The resolved config minus the volatile keys, as plain data."""
+    data = OmegaConf.to_container(cfg, resolve=True)
+    return {k: v for k, v in data.items() if k not in VOLATILE and k != "hydra"}
+
+
+def _flat(d, prefix: str = "") -> dict[str, object]:
+    if not isinstance(d, dict):
+        return {prefix[:-1]: d}
+    out: dict[str, object] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return out
+
+
+def differences(recorded: dict, current: dict) -> list[str]:
+    """``key: recorded -> current`` for every dotted key whose value differs."""
+    a, b = _flat(recorded), _flat(current)
+    return [f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
+            for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
+
+
+def write_identity(out_dir: Path, cfg) -> None:
+    path = Path(out_dir) / IDENTITY
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True))
+    os.replace(tmp, path)
+
+
+def check_identity(out_dir: Path, cfg) -> None:
+    """Raise ConfigError if ``out_dir`` records a run of another config (no record: nothing
+    to compare, as for runs begun before identities were kept)."""
+    path = Path(out_dir) / IDENTITY
+    if not path.exists():
+        return
+    try:
+        recorded = json.loads(path.read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(f"{path} is unreadable ({e}); cannot tell which run this directory "
+                          "holds: choose another hydra.run.dir") from None
+    diff = differences(recorded, experiment_config(cfg))
+    if diff:
+        shown = "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
+        raise ConfigError(f"resume=true with a config that differs from the run in {out_dir} "
+                          f"({shown}): resume with the run's values, or choose another "
+                          "hydra.run.dir")

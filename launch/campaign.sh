@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The paper-protocol campaign (issue 14) from committed code only: a clean git worktree at a
+# recorded commit, outputs outside it, two runs at a time, resumable (every step passes
+# resume=true: run the same command again to continue).
+#   bash launch/campaign.sh                 # every step, at the commit main points to now
+#   COMMIT=<sha> bash launch/campaign.sh 1  # step 1 only, at that commit
+#   METHODS=naive bash launch/campaign.sh 1 2
+# Steps: 1 Table I seeds 0-2 (every method and type), 2 Table I seeds 3-4, 3 Fig. 7 (random and
+# random_head, seeds 0-4). Then: python -m analysis export --runs $OUT and make results.
+set -euo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+COMMIT=${COMMIT:-$(git -C "$REPO" rev-parse main)}
+ROOT=${CAMPAIGN_ROOT:-$(dirname "$REPO")/campaign}
+WT=$ROOT/wt-${COMMIT:0:7}
+OUT=${OUT:-$ROOT/out}
+PY=${PYTHON:-$REPO/.venv/bin/python}
+METHODS=${METHODS:-naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle}
+JOBS=${JOBS:-2}
+git -C "$REPO" merge-base --is-ancestor "$COMMIT" main \
+    || { echo "campaign.sh: $COMMIT is not on main" >&2; exit 2; }
+if [ ! -d "$WT" ]; then
+    git -C "$REPO" worktree add --detach "$WT" "$COMMIT" >/dev/null
+fi
+if [ -n "$(git -C "$WT" status --porcelain --untracked-files=no)" ]; then
+    echo "campaign.sh: worktree $WT is not clean" >&2; exit 2
+fi
+cd "$WT"
+export PYTHONPATH=$WT  # this worktree's code, not the editable install's checkout
+COMMON=(protocol=paper hydra/launcher=local hydra.launcher.n_jobs=$JOBS resume=true
+        progress=false)
+STEPS=" $* "
+step() {
+    local n=$1; shift
+    if [ "$STEPS" != "  " ] && [[ "$STEPS" != *" $n "* ]]; then return 0; fi
+    echo "== step $n at ${COMMIT:0:7}: $*" >&2
+    "$PY" launch/train.py "$@"
+}
+step 1 -m +experiment=table1_navigation "${COMMON[@]}" method=$METHODS seed=0,1,2 \
+    hydra.sweep.dir=$OUT/table1_navigation
+step 2 -m +experiment=table1_navigation "${COMMON[@]}" method=$METHODS seed=3,4 \
+    hydra.sweep.dir=$OUT/table1_navigation
+step 3 -m +experiment=fig7_head_init "${COMMON[@]}" head_init=random,random_head seed=0,1,2,3,4 \
+    hydra.sweep.dir=$OUT/fig7_head_init

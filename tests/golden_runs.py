@@ -1,0 +1,72 @@
+"""Golden summaries: short runs whose results pin the code version of the published runs.
+
+A published campaign's runs stay valid while these summaries, minus timing and provenance
+keys, are byte-identical; a change that alters one means re-running that method's runs at
+the new commit (analysis/REPORT.md says which commit each table's runs came from).
+
+    .venv/bin/python tests/golden_runs.py            # compare, print the cases that differ
+    .venv/bin/python tests/golden_runs.py --write    # rewrite tests/golden/*.json (on purpose)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = ROOT / "tests" / "golden"
+#: keys that say when, where and by which code a run ran, not what it computed
+NOT_RESULTS = ("wall_time_s", "git", "versions", "resumed_parts")
+SMOKE = ("protocol=smoke", "tracking.rerun=false", "progress=false")
+METHODS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle")
+#: case name -> overrides
+CASES: dict[str, tuple[str, ...]] = {
+    f"navigation_type1-{m}": ("env=navigation_type1", f"method={m}") for m in METHODS}
+
+
+def compose(overrides: tuple[str, ...]):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from dacorl.config import register_configs
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = hydra_compose("config", overrides=[*SMOKE, *overrides])
+    GlobalHydra.instance().clear()
+    return cfg
+
+
+def results_text(summary: dict) -> str:
+    """The summary's results as canonical JSON text (what the golden files hold)."""
+    kept = {k: v for k, v in summary.items() if k not in NOT_RESULTS}
+    return json.dumps(kept, indent=1, sort_keys=True) + "\n"
+
+
+def run_case(name: str) -> str:
+    from dacorl.runner import run
+
+    with tempfile.TemporaryDirectory() as d:
+        return results_text(run(compose(CASES[name]), Path(d) / "run"))
+
+
+def main(argv: list[str]) -> int:
+    write = "--write" in argv
+    names = [a for a in argv if not a.startswith("--")] or list(CASES)
+    differ = []
+    for name in names:
+        text, file = run_case(name), GOLDEN / f"{name}.json"
+        if write:
+            file.write_text(text)
+        elif not file.exists() or file.read_text() != text:
+            differ.append(name)
+    print("differ: " + ", ".join(differ) if differ else f"{len(names)} golden cases identical")
+    return 1 if differ else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
