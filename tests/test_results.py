@@ -208,3 +208,19 @@ def test_export_merges_into_published_results_and_keeps_per_test_returns(cache_d
         vals = np.array([[float(x) for x in row.split()] for row in got])
         assert vals.shape == r.test_returns.shape
         assert np.allclose(vals, r.test_returns, rtol=1e-5)
+
+
+def test_the_paper_protocol_campaign_tables_regenerate_byte_for_byte(cache_dir, tmp_path):
+    """analysis/results_paper (the paper-protocol campaign from committed code, issue 14):
+    its committed tables are exactly what its compact results give."""
+    campaign = REPO / "analysis" / "results_paper"
+    assert is_results_dir(campaign)
+    runs = load_results(campaign).runs
+    assert set(runs["protocol"]) == {"paper"} and set(runs["dirty"]) == {"false"}
+    out = tmp_path / "tables"
+    assert analysis_main(["tables", "--runs", str(campaign), "--out", str(out),
+                          "--cache", str(cache_dir)]) == 0
+    names = _files(campaign / "tables")
+    assert _files(out) == names and "table1.md" in names
+    _, mismatch, errors = filecmp.cmpfiles(out, campaign / "tables", names, shallow=False)
+    assert not mismatch and not errors, mismatch
