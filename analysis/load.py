@@ -26,7 +26,8 @@ import yaml
 
 from dacorl.tracking.reader import join_part, mcap_parts
 
-CACHE_VERSION = 2  # 2: resumed runs' part files are read
+CACHE_VERSION = 3  # 2: resumed runs' part files are read; 3: a record cut after its summary
+#  is whole
 MCAP_NAME = "metrics.mcap"
 SUMMARY_NAME = "summary.json"
 #: config keys that do not change what a run computes (left out of its identity)
@@ -121,6 +122,10 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
         p_topics, p_meta, truncated, error = _iter_mcap(part)
         topics = join_part(topics, meta, p_topics, p_meta)
     summary = topics["/summary"][-1] if topics.get("/summary") else None
+    if summary is not None and (error is None or error.startswith("EndOfFile")):
+        # the /summary record is the run's last message and was flushed: a kill before the
+        # writer closed cost only the footer (the index), none of the data
+        truncated = False
     if summary is None and sum_path.exists():
         try:
             summary = json.loads(sum_path.read_text())

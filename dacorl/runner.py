@@ -365,6 +365,8 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
             **method.summary_extra(),
         }
         tracker.log("/summary", summary)
+        tracker.flush()  # the record holds its summary before summary.json exists: a kill in
+        # between leaves a resumable run, a kill after it a finished one
         write_json_atomic(out_dir / "summary.json", summary)
         for name in (LATEST, PREVIOUS):  # the summary supersedes them; they cost disk
             (out_dir / name).unlink(missing_ok=True)

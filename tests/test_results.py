@@ -224,3 +224,31 @@ def test_the_paper_protocol_campaign_tables_regenerate_byte_for_byte(cache_dir, 
     assert _files(out) == names and "table1.md" in names
     _, mismatch, errors = filecmp.cmpfiles(out, campaign / "tables", names, shallow=False)
     assert not mismatch and not errors, mismatch
+
+
+def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
+    """A kill after the summary was flushed but before the MCAP writer closed loses only the
+    footer: the run is finished, not flagged partial; cut before the summary, it is partial."""
+    import yaml
+
+    from dacorl.tracking.mcap_sink import McapSink
+
+    def write(run, with_summary: bool):
+        run.mkdir(parents=True)
+        sink = McapSink(run / "metrics.mcap")
+        cfg = {"env": {"name": "navigation_type1"}, "method": {"name": "naive"},
+               "seed": int(with_summary),
+               "protocol": {"name": "smoke", "iterations_per_task": 1}}
+        sink.metadata("config", {"yaml": yaml.safe_dump(cfg)})
+        sink.log("/test", {"global_iteration": 1, "period": 0, "iteration": 1,
+                           "returns": [-5.0], "R_ave": -5.0}, 1)
+        if with_summary:
+            sink.log("/summary", {"R_bar_ave": -5.0, "git": {"commit": "x", "dirty": "false"}},
+                     2)
+        sink.flush()  # ... and the process is killed: no close(), no footer
+
+    write(tmp_path / "runs" / "done", True)
+    write(tmp_path / "runs" / "cut", False)
+    rows = load_runs(tmp_path / "runs").runs.set_index("path")
+    assert not rows.loc["done", "partial"] and rows.loc["done", "status"] == "complete"
+    assert rows.loc["cut", "partial"]
