@@ -252,3 +252,17 @@ def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
     rows = load_runs(tmp_path / "runs").runs.set_index("path")
     assert not rows.loc["done", "partial"] and rows.loc["done", "status"] == "complete"
     assert rows.loc["cut", "partial"]
+
+
+def test_the_faithful_quick_tables_regenerate_byte_for_byte(cache_dir, tmp_path):
+    """analysis/results_faithful_quick (issue 13's seed-0 re-run from commit 3095c57)."""
+    stored = REPO / "analysis" / "results_faithful_quick"
+    runs = load_results(stored).runs
+    assert len(runs) == 18 and set(runs["dirty"]) == {"false"}
+    assert set(runs["protocol"]) == {"quick"} and set(runs["seed"]) == {0}
+    out = tmp_path / "tables"
+    assert analysis_main(["tables", "--runs", str(stored), "--out", str(out),
+                          "--cache", str(cache_dir)]) == 0
+    names = _files(stored / "tables")
+    _, mismatch, errors = filecmp.cmpfiles(out, stored / "tables", names, shallow=False)
+    assert _files(out) == names and not mismatch and not errors, mismatch
