@@ -21,9 +21,15 @@ GOLDEN = ROOT / "tests" / "golden"
 NOT_RESULTS = ("wall_time_s", "git", "versions", "resumed_parts")
 SMOKE = ("protocol=smoke", "tracking.rerun=false", "progress=false")
 METHODS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle")
-#: case name -> overrides
+#: case name -> overrides: every method on a navigation and a MuJoCo family, DaCoRL with each
+#: head init; RESUMED cases are also run killed (SIGKILL) and resumed, to the same summary
 CASES: dict[str, tuple[str, ...]] = {
-    f"navigation_type1-{m}": ("env=navigation_type1", f"method={m}") for m in METHODS}
+    **{f"navigation_type1-{m}": ("env=navigation_type1", f"method={m}") for m in METHODS},
+    **{f"hopper-{m}": ("env=hopper", f"method={m}") for m in METHODS},
+    **{f"navigation_type1-dacorl-{h}": ("env=navigation_type1", "method=dacorl", f"head_init={h}")
+       for h in ("random", "random_head")},
+}
+RESUMED = ("navigation_type1-dacorl",)
 
 
 def compose(overrides: tuple[str, ...]):
@@ -54,6 +60,46 @@ def run_case(name: str) -> str:
         return results_text(run(compose(CASES[name]), Path(d) / "run"))
 
 
+def run_killed_then_resumed(name: str) -> str:
+    """Run the case in a subprocess, SIGKILL it once its checkpoint holds a test, resume it with
+    ``resume=true``; return the resumed run's results text (the uninterrupted case's, if
+    resuming is exact)."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from dacorl.checkpoint import CheckpointError, load_checkpoint
+
+    train = ROOT / "launch" / "train.py"
+    with tempfile.TemporaryDirectory() as d:
+        run_dir = Path(d) / "run"
+        cmd = [sys.executable, str(train), *SMOKE, *CASES[name], f"hydra.run.dir={run_dir}"]
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        deadline = time.time() + 300
+        while proc.poll() is None and time.time() < deadline:
+            try:
+                state = load_checkpoint(run_dir)
+                if state is not None and state["n_tests"] >= 1:
+                    break
+            except (CheckpointError, OSError, EOFError):
+                pass
+            time.sleep(0.02)
+        if proc.poll() is not None:
+            raise RuntimeError(f"{name}: the run ended before it could be killed")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        subprocess.run([*cmd, "resume=true"], cwd=ROOT, env=env, check=True,
+                       capture_output=True, timeout=300)
+        summary = json.loads((run_dir / "summary.json").read_text())
+        if summary.get("resumed_parts") != 1:
+            raise RuntimeError(f"{name}: the resumed run has resumed_parts "
+                               f"{summary.get('resumed_parts')}, not 1")
+        return results_text(summary)
+
+
 def main(argv: list[str]) -> int:
     write = "--write" in argv
     names = [a for a in argv if not a.startswith("--")] or list(CASES)
@@ -64,6 +110,8 @@ def main(argv: list[str]) -> int:
             file.write_text(text)
         elif not file.exists() or file.read_text() != text:
             differ.append(name)
+        if name in RESUMED and run_killed_then_resumed(name) != text:
+            differ.append(name + " (killed and resumed)")
     print("differ: " + ", ".join(differ) if differ else f"{len(names)} golden cases identical")
     return 1 if differ else 0
 
