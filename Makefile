@@ -54,7 +54,7 @@ test-scale: $(SCALE_STAMP)
 	$(SCALE_VENV)/bin/python -m pytest -q -p no:cacheprovider -m 'scale or not scale' tests/test_launchers.py $(ARGS)
 
 bench: setup
-	$(PY) -m dacorl.bench $(ARGS)
+	$(PY) -m bench $(ARGS)
 
 lint: setup
 	$(VENV)/bin/ruff check .

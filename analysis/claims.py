@@ -19,7 +19,7 @@ import pandas as pd
 
 from analysis.select import Context
 from analysis.stats import BOOTSTRAP_SAMPLES, BOOTSTRAP_SEED
-from analysis.style import ENV_LABELS, HEAD_INIT_LABELS, METHOD_LABELS, NAVIGATION
+from analysis.style import ENV_LABELS, HEAD_INIT_LABELS, METHOD_LABELS, METHODS, NAVIGATION
 
 #: (metric, which way is better, the paper's table of it, what it measures)
 METRICS = (("R_bar_ave", "max", {"navigation": "table1", "mujoco": "table2"},
@@ -27,7 +27,7 @@ METRICS = (("R_bar_ave", "max", {"navigation": "table1", "mujoco": "table2"},
            ("forgetting", "min", {"any": "table6"}, "forgetting F (Table VI)"),
            ("initial_performance", "max", {"any": "table4"}, "initial performance (Table IV)"),
            ("generalization", "max", {"any": "table5"}, "generalization (Table V)"))
-RIVALS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "oracle")
+RIVALS = tuple(m for m in METHODS if m != "dacorl")
 #: Fig. 7's claim: nearest-head best, then random-head, then random (pairs: better, worse)
 HEAD_INIT_PAIRS = (("nearest_head", "random_head"), ("nearest_head", "random"),
                    ("random_head", "random"))

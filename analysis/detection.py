@@ -1,6 +1,6 @@
 """Context detection alone, without RL training: Table VII (alpha -> K_T) and Fig. 8.
 
-The runner explores each period's task with ``np.random.default_rng([seed, 2])`` before
+The runner explores each period's task with the ``detection`` stream (dacorl.streams) before
 training on it; replaying exactly that here gives the very features (and so the very K_T) a
 DaCoRL run of learning seed ``seed`` sees, at any alpha, in well under a second.
 
@@ -18,18 +18,19 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from dacorl.files import write_atomic
+
 REPO = Path(__file__).resolve().parent.parent
 CONF = REPO / "conf"
 #: sources whose change invalidates cached detection results
-_CODE = ("dacorl/context", "dacorl/tasks.py", "dacorl/envs/base.py", "dacorl/envs/navigation.py",
-         "dacorl/rollout.py")
+_CODE = ("dacorl/context", "dacorl/tasks.py", "dacorl/streams.py", "dacorl/envs/base.py",
+         "dacorl/envs/navigation.py", "dacorl/rollout.py")
 #: the paper's alpha grid (Table VII: adjacent intervals 0.001 apart in [0, 1])
 ALPHA_STEP = 0.001
 ALPHA_MAX = 1.0
@@ -141,18 +142,15 @@ class DetectionStudy:
     """Features of one env's task sequence as the runner of learning seed ``seed`` sees them."""
 
     def __init__(self, env_defaults: dict, seed: int, num_tasks: int | None = None):
+        from dacorl import streams
+        from dacorl.build import build_setup
         from dacorl.context import explore
-        from dacorl.envs import make_family
-        from dacorl.tasks import build_task_sequence
 
-        t, c = env_defaults["tasks"], env_defaults["context"]
+        c = env_defaults["context"]
         self.sigma = float(c["sigma"])
-        fam = make_family(_AttrDict(env_defaults["env"]))
-        seq = build_task_sequence(fam, seed=t["seed"], num_tasks=t["num_tasks"],
-                                  cluster_sizes=list(t["cluster_sizes"]),
-                                  num_unseen=t["num_unseen"], cluster_std=t["cluster_std"],
-                                  min_center_distance=t["min_center_distance"])
-        rng = np.random.default_rng([seed, 2])  # the runner's context-detection stream
+        setup = build_setup(env_defaults)
+        fam, seq = setup.family, setup.tasks
+        rng = streams.learning(seed, "detection")  # the runner's context-detection stream
         m = int(c["feature_episodes"])
         # one task at a time, in period order, as the runner does: same draws, same features
         # (a shorter run faces the first num_tasks tasks of the same sequence)
@@ -242,10 +240,6 @@ class DetectionStudy:
         return np.array([self.k_of(a) for a in grid])
 
 
-class _AttrDict(dict):
-    __getattr__ = dict.__getitem__
-
-
 def detection_results(envs: list[str], cache_dir: Path | None,
                       seeds: tuple[int, ...] = SEEDS) -> dict:
     """Env defaults and alpha intervals per env and learning seed, cached by code, conf and
@@ -283,9 +277,7 @@ def detection_results(envs: list[str], cache_dir: Path | None,
     out = {"key": key, "defaults": defaults, "intervals": intervals}
     if file is not None:
         file.parent.mkdir(parents=True, exist_ok=True)
-        tmp = file.with_suffix(".tmp")
-        tmp.write_text(json.dumps(out, indent=1, sort_keys=True))
-        os.replace(tmp, file)
+        write_atomic(file, json.dumps(out, indent=1, sort_keys=True))
     return out
 
 

@@ -229,9 +229,8 @@ def fig9(ctx: Context, rs: RunSet, out: Path) -> list[Path]:
 
 
 def fig10(ctx: Context, out: Path) -> list[Path]:
-    from dacorl.envs import make_family
+    from dacorl.build import build_setup
     from dacorl.envs.navigation import PUDDLE_RADII, split_params
-    from dacorl.tasks import build_task_sequence
 
     titles = {1: "Type I: the goal changes", 2: "Type II: the puddles change",
               3: "Type III: both the goal and the puddles change"}
@@ -246,12 +245,8 @@ def fig10(ctx: Context, out: Path) -> list[Path]:
             _no_data(ax, f"conf/env/{env}.yaml missing")
             continue
         d = ctx.defaults[env]
-        fam = make_family(_Attr(d["env"]))
-        t = d["tasks"]
-        seq = build_task_sequence(fam, seed=t["seed"], num_tasks=t["num_tasks"],
-                                  cluster_sizes=list(t["cluster_sizes"]),
-                                  num_unseen=0, cluster_std=t["cluster_std"],
-                                  min_center_distance=t["min_center_distance"])
+        setup = build_setup({"env": d["env"], "tasks": {**d["tasks"], "num_unseen": 0}})
+        fam, seq = setup.family, setup.tasks
         # the dark square is the task space; puddles white as in the paper's drawing
         ax.add_patch(Rectangle((-0.5, -0.5), 1.0, 1.0, color="#30343f", zorder=0))
         goals, centres = split_params(fam.nav_type, seq.params[:1])
@@ -269,10 +264,6 @@ def fig10(ctx: Context, out: Path) -> list[Path]:
         ax.set_yticks([-0.5, 0, 0.5])
     fig.tight_layout()
     return _save(fig, out, "fig10")
-
-
-class _Attr(dict):
-    __getattr__ = dict.__getitem__
 
 
 def write_figures(ctx: Context, rs: RunSet, out: Path) -> list[Path]:

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from dacorl.tracking.reader import join_part, mcap_parts
+from dacorl.tracking.reader import join_part, mcap_parts, recover_mcap
 
 CACHE_VERSION = 3  # 2: resumed runs' part files are read; 3: a record cut after its summary
 #  is whole
@@ -68,29 +68,11 @@ class RunRecord:
 
 
 def _iter_mcap(path: Path):
-    """(records by topic, metadata by name, truncated, error): one sequential pass that stops
-    at the first record that cannot be decoded, so a killed run's file yields what it holds."""
-    from mcap.records import Channel, Footer, Message, Metadata
-    from mcap.stream_reader import StreamReader
-
-    topics: dict[str, list[dict]] = {}
-    meta: dict[str, dict] = {}
-    channels: dict[int, str] = {}
-    footer, error = False, None
-    with open(path, "rb") as f:
-        try:
-            for r in StreamReader(f, validate_crcs=True).records:
-                if isinstance(r, Message):
-                    topics.setdefault(channels[r.channel_id], []).append(json.loads(r.data))
-                elif isinstance(r, Channel):
-                    channels[r.id] = r.topic
-                elif isinstance(r, Metadata):
-                    meta[r.name] = dict(r.metadata)
-                elif isinstance(r, Footer):
-                    footer = True
-        except Exception as e:  # noqa: BLE001 - any decoding error ends the usable data
-            error = f"{type(e).__name__}: {e}"
-    return topics, meta, not footer, error
+    """(records by topic, metadata by name, truncated, error) of one record file, read by the
+    platform's one MCAP reader (:func:`dacorl.tracking.reader.recover_mcap`): a killed run's
+    file yields what it holds."""
+    rec = recover_mcap(path)
+    return rec.topics, rec.metadata, not rec.complete, rec.raw_error
 
 
 def _arr(records: list[dict], key: str, dtype=float) -> np.ndarray:

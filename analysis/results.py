@@ -29,6 +29,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.load import ID_COLUMNS, RunSet
+from dacorl.files import write_atomic
 
 FORMAT_VERSION = 1
 MANIFEST = "results.json"
@@ -52,13 +53,7 @@ def _write_gz(path: Path, text: str) -> None:
     buf = io.BytesIO()
     with gzip.GzipFile(filename="", mode="wb", fileobj=buf, mtime=0, compresslevel=9) as f:
         f.write(text.encode())
-    _atomic(path, buf.getvalue())
-
-
-def _atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    write_atomic(path, buf.getvalue())
 
 
 def _commit() -> str | None:
@@ -188,7 +183,7 @@ def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
     compact = {**stored, **{p: _compact(s) for p, s in summaries.items()}}
     lines = [json.dumps({"path": p, "summary": compact[p]}, sort_keys=True)
              for p in sorted(keep) if p in compact]
-    _atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
+    write_atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
     _write_gz(out / CURVES, curves.to_csv(index=False))
     _write_gz(out / TRAIN, train.to_csv(index=False))
     _write_gz(out / TESTS, tests.to_csv(index=False))
@@ -199,7 +194,7 @@ def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
                 "left_out_partial": partial,
                 # runs that repeat another's config (counted once): the report lists them
                 "duplicates": sorted({(a, b) for a, b in dups if b in keep})}
-    _atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+    write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
     files = [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
     added = len(runs) - (0 if old is None else int(keep_old.sum()))
     return Exported(files, added, 0 if old is None else int(keep_old.sum()), partial, refused)

@@ -14,9 +14,11 @@ import numpy as np
 import pandas as pd
 
 from analysis.style import (
+    ALL_METHODS,
     DEFAULT_HEAD_INIT,
     ENVS,
     FIG7_EXPERIMENT,
+    HEAD_INITS,
     MAIN_EXPERIMENT,
     PROTOCOL_RANK,
     TABLE3_EXPERIMENT,
@@ -138,8 +140,8 @@ class Context:
         return sorted(out)
 
 
-_ORDER = {"naive": 0, "crlunsup_ewc": 1, "cdkd": 2, "llirl": 3, "dacorl": 4, "oracle": 5,
-          "random": 0, "random_head": 1, "nearest_head": 2}
+_ORDER = {**{m: i for i, m in enumerate(ALL_METHODS)},
+          **{h: i for i, h in enumerate(HEAD_INITS)}}
 
 
 def _order(v):

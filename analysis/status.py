@@ -59,9 +59,10 @@ def _progress(run_dir: Path, iterations: int | None) -> str:
         topics, _ = read_run(run_dir) if any(run_dir.glob("metrics*.mcap")) else ({}, {})
         done = topics.get("/train", [{}])[-1].get("global_iteration", 0) if topics else 0
         return f"no checkpoint yet; {done} iterations logged"
+    ck = ck["run"]
     ipt = iterations or 1
     gi = ck["period"] * ipt + ck["iteration"] if iterations else None
-    total = f"/{ck['transfer'].shape[0] * ipt}" if iterations else ""
+    total = f"/{ck['transfer']['data'].shape[0] * ipt}" if iterations else ""
     return (f"checkpoint at period {ck['period'] + 1}, iteration {ck['iteration']}"
             + (f" (global {gi}{total})" if gi is not None else ""))
 

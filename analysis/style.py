@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-#: the paper's row order; one colour per method in every figure
-METHODS: tuple[str, ...] = ("naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle")
-METHOD_LABELS: dict[str, str] = {
-    "naive": "Naive", "crlunsup_ewc": "CRLUnsup", "cdkd": "CDKD", "llirl": "LLIRL",
-    "dacorl": "DaCoRL", "oracle": "DaCoRL (Oracle)",
-}
-# tab10 colours, DaCoRL red and the Oracle black so the two stand out in every figure
-METHOD_COLORS: dict[str, str] = {
-    "naive": "#7f7f7f", "crlunsup_ewc": "#9467bd", "cdkd": "#2ca02c", "llirl": "#1f77b4",
-    "dacorl": "#d62728", "oracle": "#000000",
-}
+from dacorl.registry import HEAD_INITS as REGISTRY_HEAD_INITS
+from dacorl.registry import METHODS as REGISTRY
+from dacorl.registry import PAPER_METHODS, TOLD_LABELS
+
+#: the paper's row order, then the registered ablations; one colour per method in every
+#: figure. The registry is the only list of method names.
+METHODS: tuple[str, ...] = PAPER_METHODS
+ALL_METHODS: tuple[str, ...] = tuple(REGISTRY)
+METHOD_LABELS: dict[str, str] = {name: e.label for name, e in REGISTRY.items()}
+METHOD_COLORS: dict[str, str] = {name: e.colour for name, e in REGISTRY.items()}
 #: the Oracle is given the labels: the paper leaves it out of "best value" and of Tables IV-VIII
-BASELINES: tuple[str, ...] = METHODS[:5]
+BASELINES: tuple[str, ...] = tuple(m for m in METHODS if m not in TOLD_LABELS)
 
 NAVIGATION: tuple[str, ...] = ("navigation_type1", "navigation_type2", "navigation_type3")
 MUJOCO: tuple[str, ...] = ("hopper", "halfcheetah", "ant")
@@ -24,7 +23,7 @@ ENV_LABELS: dict[str, str] = {
     "hopper": "Hopper", "halfcheetah": "HalfCheetah", "ant": "Ant",
 }
 
-HEAD_INITS: tuple[str, ...] = ("random", "random_head", "nearest_head")
+HEAD_INITS: tuple[str, ...] = REGISTRY_HEAD_INITS
 HEAD_INIT_LABELS: dict[str, str] = {"random": "Random", "random_head": "Random Head",
                                     "nearest_head": "Nearest Head"}
 HEAD_INIT_COLORS: dict[str, str] = {"random": "#1f77b4", "random_head": "#ff7f0e",

@@ -19,6 +19,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
 from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS, register_method_schemas
+from dacorl.registry import ENV_FAMILIES, HEAD_INITS, SINKS, composition_problem
 
 
 class ConfigError(ValueError):
@@ -94,7 +95,8 @@ class EvalConfig:
 
 @dataclass
 class TrackingConfig:
-    rerun: bool = True  # also write run.rrd (rerun-sdk); metrics.mcap is always written
+    sinks: list[str] = field(default_factory=lambda: ["mcap", "rerun"])  # registry.SINKS
+    rerun: bool = True  # false: leave out the rerun sink (run.rrd); metrics.mcap stays
     rerun_spawn: bool = False  # also stream to a live rerun viewer (needs a display)
 
 
@@ -125,7 +127,6 @@ def register_configs() -> None:
     cs.store(group="protocol", name="protocol_schema", node=ProtocolConfig)
 
 
-HEAD_INITS = ("random", "random_head", "nearest_head")
 #: learning and task seeds: numpy's legacy range, which torch.manual_seed accepts too
 SEED_MAX = 2**32 - 1
 
@@ -186,7 +187,26 @@ def validate(cfg) -> None:
             isinstance(m.num_contexts, int) and not isinstance(m.num_contexts, bool)
             and m.num_contexts >= 1):
         bad("method.num_contexts", "auto or an integer >= 1", m.num_contexts)
-    if m.name == "llirl":
+    sinks = list(cfg.tracking.sinks)
+    if "mcap" not in sinks or any(s not in SINKS for s in sinks) or len(set(sinks)) < len(sinks):
+        bad("tracking.sinks", f"a list of {', '.join(SINKS)} without repeats, mcap included "
+            "(the canonical record)", sinks)
+    if cfg.env.family not in ENV_FAMILIES:
+        bad("env.family", f"one of {', '.join(ENV_FAMILIES)}", cfg.env.family)
+    problem = composition_problem(m)
+    if problem:
+        raise ConfigError(problem)
+    if m.ewc_trigger not in ("period", "shift"):
+        bad("method.ewc_trigger", "one of period, shift", m.ewc_trigger)
+    if m.ewc_trigger == "shift" and "ewc" in m.guards and m.context_model != "reward_shift":
+        bad("method.ewc_trigger", "period unless method.context_model=reward_shift (only it "
+            "detects shifts)", m.ewc_trigger)
+    needs = {"reward_shift": "long_window", "env_models": "variant", "kmeans": "num_contexts"}
+    if m.context_model in needs and needs[m.context_model] not in m:
+        raise ConfigError(f"method.context_model={m.context_model} needs its keys (e.g. "
+                          f"method.{needs[m.context_model]}): start from the method that uses "
+                          "it (method=crlunsup_ewc, llirl or cdkd) and rename it")
+    if m.context_model == "env_models":
         if m.variant not in LLIRL_VARIANTS:
             bad("method.variant", f"one of {', '.join(LLIRL_VARIANTS)}", m.variant)
         if m.target is not None and m.target not in LLIRL_TARGETS:

@@ -8,12 +8,12 @@ interrupted run is never continued as another experiment and labelled as either.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from omegaconf import OmegaConf
 
 from dacorl.config import ConfigError
+from dacorl.files import write_atomic
 
 IDENTITY = "run_identity.json"
 #: keys that change how a run is watched or started, not what it computes
@@ -43,10 +43,8 @@ def differences(recorded: dict, current: dict) -> list[str]:
 
 
 def write_identity(out_dir: Path, cfg) -> None:
-    path = Path(out_dir) / IDENTITY
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True))
-    os.replace(tmp, path)
+    write_atomic(Path(out_dir) / IDENTITY,
+                 json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True))
 
 
 def check_identity(out_dir: Path, cfg) -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
+from dacorl import streams
 from dacorl.envs.base import TaskFamily
 
 
@@ -24,9 +24,6 @@ class TaskSequence:
         return len(self.params)
 
 
-def _rng(env_name: str, seed: int, stream: int) -> np.random.Generator:
-    # crc32 is stable across processes (hash() is salted), so the sequence is reproducible.
-    return np.random.default_rng([zlib.crc32(env_name.encode()), int(seed), stream])
 
 
 def _sample_centres(family: TaskFamily, n: int, min_dist: float,
@@ -66,7 +63,7 @@ def build_task_sequence(family: TaskFamily, *, seed: int, num_tasks: int,
     total = int(sum(cluster_sizes))
     if not 1 <= num_tasks <= total:
         raise ValueError(f"tasks.num_tasks must be in [1, {total}] (sum of tasks.cluster_sizes)")
-    rng = _rng(family.name, seed, 0)
+    rng = streams.tasks(family.name, seed, "sequence")
     centres = _sample_centres(family, len(cluster_sizes), min_center_distance, rng)
     params, labels = [], []
     for k, size in enumerate(cluster_sizes):
@@ -78,12 +75,12 @@ def build_task_sequence(family: TaskFamily, *, seed: int, num_tasks: int,
     params, labels = params[order][:num_tasks], labels[order][:num_tasks]
 
     # Unseen tasks: the same clusters, in proportion to the cluster sizes.
-    urng = _rng(family.name, seed, 1)
+    urng = streams.tasks(family.name, seed, "unseen")
     unseen_labels = urng.choice(len(cluster_sizes), size=num_unseen,
                                 p=np.asarray(cluster_sizes) / total)
     unseen = np.array([_sample_around(family, centres[k], 1, cluster_std, urng)[0]
                        for k in unseen_labels]).reshape(num_unseen, family.param_dim)
-    perm = _rng(family.name, seed, 2).permutation(family.obs_dim)
+    perm = streams.tasks(family.name, seed, "permutation").permutation(family.obs_dim)
     return TaskSequence(params, labels, unseen, unseen_labels, centres, perm)
 
 

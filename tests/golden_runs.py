@@ -29,7 +29,8 @@ CASES: dict[str, tuple[str, ...]] = {
     **{f"navigation_type1-dacorl-{h}": ("env=navigation_type1", "method=dacorl", f"head_init={h}")
        for h in ("random", "random_head")},
 }
-RESUMED = ("navigation_type1-dacorl",)
+RESUMED = ("navigation_type1-dacorl", "navigation_type1-crlunsup_ewc", "navigation_type1-cdkd",
+           "navigation_type1-llirl", "hopper-dacorl")
 
 
 def compose(overrides: tuple[str, ...]):
@@ -82,7 +83,7 @@ def run_killed_then_resumed(name: str) -> str:
         while proc.poll() is None and time.time() < deadline:
             try:
                 state = load_checkpoint(run_dir)
-                if state is not None and state["n_tests"] >= 1:
+                if state is not None and state["run"]["n_tests"] >= 1:
                     break
             except (CheckpointError, OSError, EOFError):
                 pass

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import yaml
 
+from dacorl.registry import PAPER_METHODS
+
 REPO = Path(__file__).resolve().parent.parent
 FIXTURES = REPO / "tests" / "fixtures"
 RUNS = FIXTURES / "runs"
@@ -31,16 +33,13 @@ TINY = ["protocol=smoke", "tasks.num_tasks=3", "tasks.num_unseen=3",
         "eval.generalization_episodes=1", "progress=false"]
 NAVIGATION = ("navigation_type1", "navigation_type2", "navigation_type3")
 MUJOCO = ("hopper", "halfcheetah", "ant")
-METHODS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle")
+METHODS = PAPER_METHODS
 PARTIAL = ("table1_navigation", "env=navigation_type1", "method=dacorl", "seed=2")
 
 
 def existing_methods() -> list[str]:
     """Methods with an option file that the platform can build."""
-    from dacorl.methods import BUILDERS
-
-    return [m for m in METHODS if (REPO / "conf/method" / f"{m}.yaml").exists()
-            and m in BUILDERS]
+    return [m for m in METHODS if (REPO / "conf/method" / f"{m}.yaml").exists()]
 
 
 def tiny_overrides() -> list[str]:

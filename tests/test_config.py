@@ -61,8 +61,10 @@ def test_typos_and_wrong_types_fail_at_compose():
         cfg_for("context.alpah=0.3")
     with pytest.raises(Exception, match="abc"):
         cfg_for("context.alpha=abc")
-    with pytest.raises(Exception, match="kd_lambda"):
-        cfg_for("method=naive", "method.kd_lambda=0.5")
+    with pytest.raises(Exception, match="kd_lamda"):
+        cfg_for("method=naive", "method.kd_lamda=0.5")
+    with pytest.raises(Exception, match="long_window"):  # the reward-shift detector's key
+        cfg_for("method=dacorl", "method.long_window=5")
 
 
 @pytest.mark.parametrize("override,key", [

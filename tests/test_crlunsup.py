@@ -15,11 +15,10 @@ from hydra.core.global_hydra import GlobalHydra
 
 from dacorl.config import register_configs
 from dacorl.methods import make_method as make_registered_method
+from dacorl.methods.compose import ComposedMethod
 from dacorl.methods.crlunsup import (
-    CRLUnsupEWC,
     EWCAnchors,
     RewardShiftDetector,
-    build_crlunsup_ewc,
     diagonal_fisher,
     ewc_penalty,
     family_value,
@@ -50,6 +49,29 @@ def make_cfg(*overrides: str):
                                            *overrides])
     GlobalHydra.instance().clear()
     return cfg
+
+
+class CRLUnsupEWC:
+    """CRL-Unsup, the composition reward_shift x single x [ewc], with its pieces' state under
+    the names these tests use (the method itself for everything else)."""
+
+    def __init__(self, cfg, obs_dim: int, act_dim: int, rng: np.random.Generator):
+        self.method = make_registered_method(cfg, obs_dim, act_dim, rng)
+
+    def __getattr__(self, key):
+        return getattr(self.method, key)
+
+    policy = property(lambda self: self.method.layout.policy)
+    detector = property(lambda self: self.method.contexts.detector)
+    ewc = property(lambda self: self.method.guard("ewc"))
+    threshold = property(lambda self: self.detector.threshold)
+    lambda_ewc = property(lambda self: self.ewc.lambda_ewc)
+    history = property(lambda self: self.ewc.history)
+    last_pair = property(lambda self: self.ewc.last_pair)
+    consolidations = property(lambda self: self.ewc.consolidations)
+    consolidated_batches = property(lambda self: self.ewc.consolidated_batches)
+    segment = property(lambda self: self.method.contexts.segment)
+    detected_shifts = property(lambda self: self.method.contexts.detected_shifts)
 
 
 def make_method(*overrides: str, seed: int = 0) -> CRLUnsupEWC:
@@ -494,9 +516,10 @@ def test_an_unknown_family_names_the_missing_key(key, other):
 
 def test_a_new_method_from_the_registry_and_its_initial_state():
     cfg = make_cfg("method.threshold=-7.5", "algo.hidden=12")
-    for m in (build_crlunsup_ewc(cfg, OBS, ACT, np.random.default_rng(0)),
-              make_registered_method(cfg, OBS, ACT, np.random.default_rng(0))):
-        assert isinstance(m, CRLUnsupEWC) and m.name == "crlunsup_ewc" and m.cfg is cfg
+    for m in (CRLUnsupEWC(cfg, OBS, ACT, np.random.default_rng(0)),):
+        assert isinstance(m.method, ComposedMethod) and m.name == "crlunsup_ewc"
+        assert [g.name for g in m.guards] == ["ewc"] and m.layout.mode == "single"
+        assert m.ewc.trigger == "shift" and m.uses_features is False
         assert (m.policy.obs_dim, m.policy.act_dim, m.policy.hidden) == (OBS, ACT, 12)
         # the overrides, not the family's defaults (-4.2, 0.001)
         assert (m.threshold, m.lambda_ewc, m.detector.threshold) == (-7.5, 0.5, -7.5)

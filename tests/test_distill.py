@@ -1,4 +1,4 @@
-"""The distillation guard of DaCoRL and Oracle (SPEC 2.4, MultiHeadMethod._distill_loss).
+"""The distillation guard of DaCoRL and Oracle (SPEC 2.4, dacorl.methods.guards.Distillation).
 
 lambda * sum_k E_s[ KL(pi_k(.|s) || pi_k^teacher(.|s)) ], the sum over every head (the trained
 one included unless ``distill_current_head`` is false), the teacher frozen at the period start.
@@ -15,7 +15,8 @@ from omegaconf import OmegaConf
 
 from dacorl.config import AlgoConfig
 from dacorl.context import CRPContextDetector, Exploration, OracleContexts, SingleContext
-from dacorl.methods.multihead import MultiHeadMethod, build_dacorl, build_naive, build_oracle
+from dacorl.methods.build import make_method
+from dacorl.methods.compose import ComposedMethod
 from dacorl.rollout import Rollout
 
 torch.set_num_threads(1)
@@ -25,10 +26,16 @@ OBS, ACT = 3, 2
 FEATURES = [(0.0, 0.0, 0.0), (5.0, 0.0, 0.0), (0.0, 5.0, 0.0), (5.0, 0.1, 0.0)]
 
 
+COMPOSITIONS = {"dacorl": ("crp", "expandable", ["distill"]),
+                "oracle": ("labels", "expandable", ["distill"]), "naive": ("single", "single", [])}
+
+
 def config(kd_lambda=1.0, current=True, states=0, head_init="nearest_head", name="dacorl"):
+    ctx, heads, guards = COMPOSITIONS[name]
     return OmegaConf.create({
         "method": {"name": name, "kd_lambda": kd_lambda, "distill_current_head": current,
-                   "distill_states": states},
+                   "distill_states": states, "context_model": ctx, "heads": heads,
+                   "guards": guards},
         "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=16)),
         "head_init": {"name": head_init},
         "context": {"alpha": 0.5, "sigma": 0.5},
@@ -39,19 +46,22 @@ def expl(x) -> Exploration:
     return Exploration(np.asarray([x], dtype=float), None, 1)
 
 
-def method_at_period(periods=4, seed=0, **kw) -> MultiHeadMethod:
+def method_at_period(periods=4, seed=0, **kw) -> ComposedMethod:
     torch.manual_seed(seed)
-    m = MultiHeadMethod(config(**kw), OBS, ACT, CRPContextDetector(0.5, 0.5), expandable=True,
-                        distill=True, rng=np.random.default_rng(7))
+    m = make_method(config(**kw), OBS, ACT, np.random.default_rng(7))
     for t in range(periods):
         m.start_period(t, expl(FEATURES[t]), 0)
     return m
 
 
+def distill_loss(m, obs):
+    return m.guard("distill").loss(m.layout.policy, m.layout.head, obs)
+
+
 def perturb_heads(m, scale=0.3):
     """Move every head away from its teacher by a different amount (means and log-stds)."""
     with torch.no_grad():
-        for k, h in enumerate(m.policy.heads):
+        for k, h in enumerate(m.layout.policy.heads):
             h.out.bias.add_(scale * (k + 1) * torch.tensor([1.0, -0.5]))
             h.fc.weight.mul_(1 + 0.1 * (k + 1))
             h.log_std.add_(0.2 * (k + 1) * torch.tensor([1.0, -1.0]))
@@ -68,8 +78,8 @@ def kl_per_head(m, obs, reverse=False):
     """E_s KL(pi_k || pi_k^teacher) of each head, by torch.distributions."""
     out = []
     with torch.no_grad():
-        for k in range(m.policy.num_heads):
-            p, q = head_dist(m.policy, k, obs), head_dist(m.teacher, k, obs)
+        for k in range(m.layout.policy.num_heads):
+            p, q = head_dist(m.layout.policy, k, obs), head_dist(m.guard("distill").teacher, k, obs)
             if reverse:
                 p, q = q, p
             out.append(torch.distributions.kl_divergence(p, q).sum(-1).mean().item())
@@ -78,7 +88,7 @@ def kl_per_head(m, obs, reverse=False):
 
 def test_setup_has_three_heads_and_trains_the_middle_one():
     m = method_at_period()
-    assert m.policy.num_heads == 3 and m.head == 1 and m.assignments == [0, 1, 2, 1]
+    assert m.layout.policy.num_heads == 3 and m.layout.head == 1 and m.assignments == [0, 1, 2, 1]
 
 
 def test_all_heads_are_distilled_the_current_one_included_by_default():
@@ -88,7 +98,7 @@ def test_all_heads_are_distilled_the_current_one_included_by_default():
     obs = torch.randn(40, OBS)
     per_head = kl_per_head(m, obs)
     assert (per_head > 1e-3).all()
-    loss, logs = m._distill_loss(obs)
+    loss, logs = distill_loss(m, obs)
     assert logs["loss_distill"] == pytest.approx(per_head.sum(), rel=1e-5)
     assert loss.item() == pytest.approx(per_head.sum(), rel=1e-5)
 
@@ -98,17 +108,18 @@ def test_distill_current_head_false_excludes_exactly_the_trained_head():
     perturb_heads(m)
     obs = torch.randn(40, OBS)
     per_head = kl_per_head(m, obs)
-    _, logs = m._distill_loss(obs)
+    _, logs = distill_loss(m, obs)
     assert logs["loss_distill"] == pytest.approx(per_head[0] + per_head[2], rel=1e-5)
 
 
 def test_a_lone_trained_head_with_current_excluded_gives_a_zero_loss():
     m = method_at_period(periods=2, current=False)
     m.start_period(2, expl(FEATURES[0]), 0)  # context 0 again: head 0 trained, head 1 kept
-    assert m.head == 0 and m.policy.num_heads == 2
+    assert m.layout.head == 0 and m.layout.policy.num_heads == 2
     m2 = method_at_period(periods=1, current=False)
-    m2.teacher = m2.policy  # one head, the trained one, excluded: nothing to distil
-    loss, logs = m2._distill_loss(torch.randn(5, OBS))
+    # one head, the trained one, excluded: nothing to distil
+    m2.guard("distill").teacher = m2.layout.policy
+    loss, logs = distill_loss(m2, torch.randn(5, OBS))
     assert loss.item() == 0.0 and logs == {"loss_distill": 0.0}
     assert loss.shape == ()
 
@@ -120,7 +131,7 @@ def test_kl_direction_is_student_against_teacher():
     obs = torch.randn(40, OBS)
     forward, reverse = kl_per_head(m, obs), kl_per_head(m, obs, reverse=True)
     assert abs(forward.sum() - reverse.sum()) > 0.05 * forward.sum()  # the case tells them apart
-    _, logs = m._distill_loss(obs)
+    _, logs = distill_loss(m, obs)
     assert logs["loss_distill"] == pytest.approx(forward.sum(), rel=1e-5)
 
 
@@ -129,8 +140,8 @@ def test_states_are_averaged_and_heads_summed():
     m = method_at_period()
     perturb_heads(m)
     obs = torch.randn(7, OBS)
-    _, logs7 = m._distill_loss(obs)
-    _, logs14 = m._distill_loss(torch.cat([obs, obs]))
+    _, logs7 = distill_loss(m, obs)
+    _, logs14 = distill_loss(m, torch.cat([obs, obs]))
     assert logs14["loss_distill"] == pytest.approx(logs7["loss_distill"], rel=1e-5)
 
 
@@ -140,7 +151,7 @@ def test_lambda_scales_the_loss_not_the_logged_kl(lam):
     perturb_heads(m)
     obs = torch.randn(20, OBS)
     total = kl_per_head(m, obs).sum()
-    loss, logs = m._distill_loss(obs)
+    loss, logs = distill_loss(m, obs)
     assert loss.item() == pytest.approx(lam * total, rel=1e-5, abs=1e-12)
     assert logs["loss_distill"] == pytest.approx(total, rel=1e-5)
 
@@ -148,40 +159,41 @@ def test_lambda_scales_the_loss_not_the_logged_kl(lam):
 def test_teacher_is_frozen_no_gradient_reaches_it_and_it_does_not_move():
     # kills: the teacher sharing the policy's tensors, a teacher that trains, one not refreshed
     m = method_at_period(kd_lambda=1.0)
-    snapshot = [p.detach().clone() for p in m.teacher.parameters()]
-    assert m.teacher is not m.policy
-    assert all(not p.requires_grad for p in m.teacher.parameters())
+    snapshot = [p.detach().clone() for p in m.guard("distill").teacher.parameters()]
+    assert m.guard("distill").teacher is not m.layout.policy
+    assert all(not p.requires_grad for p in m.guard("distill").teacher.parameters())
+    teacher = m.guard("distill").teacher
     assert all(t.data_ptr() != p.data_ptr()
-               for t, p in zip(m.teacher.parameters(), m.policy.parameters(), strict=True))
+               for t, p in zip(teacher.parameters(), m.layout.policy.parameters(), strict=True))
     perturb_heads(m)
-    loss, _ = m._distill_loss(torch.randn(20, OBS))
+    loss, _ = distill_loss(m, torch.randn(20, OBS))
     loss.backward()
-    assert all(p.grad is None for p in m.teacher.parameters())
+    assert all(p.grad is None for p in m.guard("distill").teacher.parameters())
     assert all(h.out.bias.grad is not None and h.out.bias.grad.abs().sum() > 0
-               for h in m.policy.heads)
+               for h in m.layout.policy.heads)
     rng = np.random.default_rng(0)
     for _ in range(3):
         logs = m.update(rollout(m, rng))
         assert logs["loss_distill"] > 0
-    for t, s in zip(m.teacher.parameters(), snapshot, strict=True):
+    for t, s in zip(m.guard("distill").teacher.parameters(), snapshot, strict=True):
         assert torch.equal(t, s)
 
 
 def test_teacher_is_the_network_at_the_period_start_expansion_included():
     m = method_at_period(periods=2)  # period 1 opened head 1: the teacher has it
-    assert m.teacher.num_heads == 2
-    _, logs = m._distill_loss(torch.randn(10, OBS))
+    assert m.guard("distill").teacher.num_heads == 2
+    _, logs = distill_loss(m, torch.randn(10, OBS))
     assert logs["loss_distill"] == pytest.approx(0.0, abs=1e-7)
     perturb_heads(m)
     m.start_period(2, expl(FEATURES[2]), 0)  # a new period: a fresh teacher of the moved net
-    assert m.teacher.num_heads == 3
-    _, logs = m._distill_loss(torch.randn(10, OBS))
+    assert m.guard("distill").teacher.num_heads == 3
+    _, logs = distill_loss(m, torch.randn(10, OBS))
     assert logs["loss_distill"] == pytest.approx(0.0, abs=1e-7)
 
 
 def test_the_first_period_trains_without_a_teacher():
     m = method_at_period(periods=1)
-    assert m.teacher is None
+    assert m.guard("distill").teacher is None
     logs = m.update(rollout(m, np.random.default_rng(0)))
     assert "loss_distill" not in logs
     m.start_period(1, expl(FEATURES[1]), 0)
@@ -194,10 +206,10 @@ def test_distillation_pulls_the_heads_back_to_the_teacher():
     perturb_heads(m)
     obs = torch.randn(30, OBS)
     before = kl_per_head(m, obs).sum()
-    opt = torch.optim.SGD(m.policy.parameters(), lr=0.05)
+    opt = torch.optim.SGD(m.layout.policy.parameters(), lr=0.05)
     for _ in range(20):
         opt.zero_grad()
-        m._distill_loss(obs)[0].backward()
+        distill_loss(m, obs)[0].backward()
         opt.step()
     assert kl_per_head(m, obs).sum() < 0.7 * before
 
@@ -209,37 +221,39 @@ def test_distill_states_subsamples_with_the_method_rng():
     obs = torch.randn(20, OBS)
     idx = np.random.default_rng(7).choice(20, 5, replace=False)
     want = kl_per_head(m, obs[torch.from_numpy(idx)]).sum()
-    _, logs = m._distill_loss(obs)
+    _, logs = distill_loss(m, obs)
     assert logs["loss_distill"] == pytest.approx(want, rel=1e-5)
     m1 = method_at_period(states=1)  # one state is a subsample too
     perturb_heads(m1)
     idx = np.random.default_rng(7).choice(20, 1, replace=False)
-    _, logs = m1._distill_loss(obs)
+    _, logs = distill_loss(m1, obs)
     assert logs["loss_distill"] == pytest.approx(
         kl_per_head(m1, obs[torch.from_numpy(idx)]).sum(), rel=1e-5)
     # as many states as asked for or fewer: all of them, no draw
     for n in (0, 20, 50):
         m2 = method_at_period(states=n)
         perturb_heads(m2)
-        state = m2.rng.bit_generator.state
-        _, logs = m2._distill_loss(obs)
+        state = m2.guard("distill").rng.bit_generator.state
+        _, logs = distill_loss(m2, obs)
         assert logs["loss_distill"] == pytest.approx(kl_per_head(m2, obs).sum(), rel=1e-5)
-        assert m2.rng.bit_generator.state == state
+        assert m2.guard("distill").rng.bit_generator.state == state
 
 
-def test_builders_wire_the_guard():
-    cfg = config()
+def test_the_registry_compositions_wire_the_pieces():
     rngs = [np.random.default_rng(i) for i in range(3)]
-    d, o, n = (b(cfg, OBS, ACT, r)
-               for b, r in zip((build_dacorl, build_oracle, build_naive), rngs, strict=True))
-    assert (d.rng, o.rng, n.rng) == tuple(rngs)
-    assert isinstance(d.contexts, CRPContextDetector) and isinstance(o.contexts, OracleContexts)
-    assert isinstance(n.contexts, SingleContext)
-    assert d.name == "dacorl" and d.policy.hidden == 16 and d.head == 0 and d.teacher is None
-    assert (d.distill, d.expandable, o.distill, o.expandable) == (True, True, True, True)
-    assert (n.distill, n.expandable) == (False, False)
-    assert d.contexts.alpha == 0.5 and d.contexts.sigma == 0.5
+    d, o, n = (make_method(config(name=name), OBS, ACT, r)
+               for name, r in zip(("dacorl", "oracle", "naive"), rngs, strict=True))
+    assert d.guard("distill").rng is rngs[0] and d.layout.rng is rngs[0]
+    assert isinstance(d.contexts.model, CRPContextDetector)
+    assert isinstance(o.contexts.model, OracleContexts) and o.contexts.labelled
+    assert isinstance(n.contexts.model, SingleContext) and n.guards == []
+    assert d.name == "dacorl" and d.layout.policy.hidden == 16 and d.layout.head == 0
+    assert d.guard("distill").teacher is None and d.guard("distill").kd_lambda == 1.0
+    assert (d.layout.mode, o.layout.mode, n.layout.mode) == ("expandable", "expandable", "single")
+    assert d.contexts.model.alpha == 0.5 and d.contexts.model.sigma == 0.5
     assert d.uses_features and o.uses_features and not n.uses_features
+    with pytest.raises(KeyError):
+        n.guard("distill")
 
 
 def rollout(m, rng, h=6, b=4) -> Rollout:

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 import torch
+from compose_helpers import multihead
 from omegaconf import OmegaConf
 
 from dacorl.config import AlgoConfig
 from dacorl.context import CRPContextDetector, explore
 from dacorl.envs.navigation import NavigationFamily
-from dacorl.methods.multihead import MultiHeadMethod
 from dacorl.policy import MultiHeadPolicy, gaussian_kl, gaussian_log_prob
 
 
@@ -104,72 +104,76 @@ class FixedContexts(CRPContextDetector):
 
 def build(head_init, cents=((0, 0), (5, 5), (0.2, 0.1), (4, 4))):
     torch.manual_seed(0)
-    m = MultiHeadMethod(method_cfg(head_init), 4, 2, FixedContexts(cents), expandable=True,
-                        distill=True, rng=np.random.default_rng(0))
+    m = multihead(method_cfg(head_init), 4, 2, FixedContexts(cents), expandable=True,
+                  distill=True, rng=np.random.default_rng(0))
     for t in range(len(cents)):
         m.start_period(t, None, 0)
         with torch.no_grad():  # make heads distinguishable
-            for p in m.policy.heads[t].parameters():
+            for p in m.layout.policy.heads[t].parameters():
                 p.add_(float(t + 1))
     return m
 
 
 def test_nearest_head_copies_the_head_of_the_nearest_centroid():
     torch.manual_seed(0)
-    m = MultiHeadMethod(method_cfg("nearest_head"), 4, 2,
-                        FixedContexts([(0, 0), (5, 5), (4.5, 4.0)]), expandable=True,
-                        distill=True, rng=np.random.default_rng(0))
+    m = multihead(method_cfg("nearest_head"), 4, 2,
+                  FixedContexts([(0, 0), (5, 5), (4.5, 4.0)]), expandable=True,
+                  distill=True, rng=np.random.default_rng(0))
     m.start_period(0, None, 0)
     m.start_period(1, None, 0)
     with torch.no_grad():
-        m.policy.heads[1].out.bias.fill_(7.0)
+        m.layout.policy.heads[1].out.bias.fill_(7.0)
     m.start_period(2, None, 0)
-    assert m.policy.num_heads == 3
-    assert heads_equal(m.policy.heads[2], m.policy.heads[1])  # (4.5, 4) is nearest (5, 5)
-    assert not heads_equal(m.policy.heads[2], m.policy.heads[0])
+    assert m.layout.policy.num_heads == 3
+    heads = m.layout.policy.heads
+    assert heads_equal(heads[2], heads[1])  # (4.5, 4) is nearest (5, 5)
+    assert not heads_equal(heads[2], heads[0])
 
 
 def test_random_init_copies_no_head():
     m2 = build("random")
-    h0 = [p - 1.0 for p in m2.policy.heads[0].parameters()]
-    h1 = [p - 2.0 for p in m2.policy.heads[1].parameters()]
+    h0 = [p - 1.0 for p in m2.layout.policy.heads[0].parameters()]
+    h1 = [p - 2.0 for p in m2.layout.policy.heads[1].parameters()]
     assert not all(torch.allclose(a, b) for a, b in zip(h0[:-1], h1[:-1], strict=True))
 
 
 @pytest.mark.parametrize("strategy", ["random_head"])
 def test_random_head_source_is_an_existing_head(strategy):
     torch.manual_seed(0)
-    m = MultiHeadMethod(method_cfg(strategy), 4, 2, FixedContexts([(0, 0)] * 6),
-                        expandable=True, distill=True, rng=np.random.default_rng(3))
+    m = multihead(method_cfg(strategy), 4, 2, FixedContexts([(0, 0)] * 6),
+                  expandable=True, distill=True, rng=np.random.default_rng(3))
     m.start_period(0, None, 0)
     sources = []
     for t in range(1, 6):
-        before = [tuple(p.clone() for p in h.parameters()) for h in m.policy.heads]
+        before = [tuple(p.clone() for p in h.parameters()) for h in m.layout.policy.heads]
         m.start_period(t, None, 0)
-        new = tuple(m.policy.heads[-1].parameters())
+        new = tuple(m.layout.policy.heads[-1].parameters())
         match = [j for j, b in enumerate(before)
                  if all(torch.equal(x, y) for x, y in zip(b, new, strict=True))]
         assert match, "a random_head copy must equal one existing head"
         sources.append(match[0])
         with torch.no_grad():
-            for p in m.policy.heads[-1].parameters():
+            for p in m.layout.policy.heads[-1].parameters():
                 p.add_(float(t))
     assert len(set(sources)) > 1  # uniformly chosen, not always the same
 
 
 def test_distillation_is_zero_at_period_start_and_grows_as_heads_move():
     torch.manual_seed(0)
-    m = MultiHeadMethod(method_cfg("nearest_head"), 4, 2, FixedContexts([(0, 0), (3, 3)]),
-                        expandable=True, distill=True, rng=np.random.default_rng(0))
+    m = multihead(method_cfg("nearest_head"), 4, 2, FixedContexts([(0, 0), (3, 3)]),
+                  expandable=True, distill=True, rng=np.random.default_rng(0))
     m.start_period(0, None, 0)
-    assert m.teacher is None  # the first task trains from scratch
+    distill = m.guard("distill")
+    assert distill.teacher is None  # the first task trains from scratch
+    assert distill.loss_fn(m.layout) is None
     m.start_period(1, None, 0)
+    distill_loss = distill.loss_fn(m.layout)
     obs = torch.randn(64, 4)
-    loss, logs = m._distill_loss(obs)
+    loss, logs = distill_loss(obs)
     assert logs["loss_distill"] == pytest.approx(0.0, abs=1e-7)
     with torch.no_grad():
-        m.policy.trunk.weight.add_(0.05)
-    loss, logs = m._distill_loss(obs)
+        m.layout.policy.trunk.weight.add_(0.05)
+    loss, logs = distill_loss(obs)
     assert logs["loss_distill"] > 0 and loss.requires_grad
 
 

@@ -30,7 +30,7 @@ def wait_for_tests(run_dir, n, proc, timeout=120):
         ck = run_dir / "checkpoint.pt"
         if ck.exists():
             try:
-                if load_checkpoint(run_dir)["n_tests"] >= n:
+                if load_checkpoint(run_dir)["run"]["n_tests"] >= n:
                     return
             except (CheckpointError, OSError, EOFError):
                 pass
@@ -160,4 +160,66 @@ def test_all_checkpoints_corrupt_is_one_line_not_a_traceback(tmp_path, run_train
         (d / name).write_bytes(b"0" * 64 + b"\nnot a checkpoint")
     out = run_train(*ARGS, f"hydra.run.dir={d}", "resume=true", check=False)
     assert out.returncode == 2 and "Traceback" not in out.stderr
-    assert "all are corrupt" in out.stderr
+    assert "no usable checkpoint" in out.stderr and "corrupt" in out.stderr
+
+
+class _Planted:
+    """A pickle that, loaded without weights_only, runs code (here: creates a marker file)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (exec, (f"open({self.marker!r}, 'w').write('ran')",))
+
+
+def plant(path, marker) -> None:
+    """A checkpoint file with a valid checksum around a code-running pickle."""
+    import hashlib
+    import pickle
+
+    payload = pickle.dumps({"format": "dacorl-run-state", "version": 2,  # protocol 2: torch's
+                            "state": {"run": _Planted(marker)}}, protocol=2)
+    path.write_bytes(hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+
+
+def test_a_planted_pickle_is_refused_and_runs_no_code(tmp_path):
+    marker = tmp_path / "ran"
+    plant(tmp_path / "checkpoint.pt", marker)
+    with pytest.raises(CheckpointError, match="refused: it holds pickled objects"):
+        load_checkpoint(tmp_path)
+    assert not marker.exists()
+
+
+def test_a_checkpoint_holds_plain_data_only(tmp_path):
+    import numpy as np
+
+    from dacorl.state import from_plain, to_plain
+
+    state = {"g": np.random.default_rng([3, 1]), "a": np.arange(3.0), "d": {5: (1, None)}}
+    save_checkpoint(tmp_path, {"run": to_plain(state)})
+    back = from_plain(load_checkpoint(tmp_path)["run"])
+    assert back["g"].random() == np.random.default_rng([3, 1]).random()
+    assert back["a"].dtype == np.float64 and back["d"] == {5: (1, None)}
+    with pytest.raises(TypeError, match="not plain state"):
+        to_plain({"x": object()})
+
+
+def test_resume_refuses_a_planted_checkpoint_with_one_line_and_runs_no_code(tmp_path,
+                                                                             run_train):
+    d = tmp_path / "run"
+    proc = start(d)
+    wait_for_tests(d, 1, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 75
+    marker = tmp_path / "ran"
+    for name in ("checkpoint.pt", "checkpoint.prev.pt"):
+        plant(d / name, marker)
+    res = run_train(*ARGS, f"hydra.run.dir={d}", "resume=true", check=False)
+    assert res.returncode != 0 and not marker.exists()
+    last = res.stderr.strip().splitlines()[-1]
+    assert "refused: it holds pickled objects" in last and "Traceback" not in res.stderr
+    from analysis.status import _progress
+
+    assert "refused" in _progress(d, 20) and not marker.exists()

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from compose_helpers import multihead
 from omegaconf import OmegaConf
 
 from dacorl.config import AlgoConfig
 from dacorl.context import CRPContextDetector, Exploration, OracleContexts, SingleContext
-from dacorl.methods.multihead import MultiHeadMethod
 
 torch.set_num_threads(1)
 
@@ -32,8 +32,8 @@ def expl(xs) -> Exploration:
 
 def make(contexts, expandable=True):
     torch.manual_seed(0)
-    return MultiHeadMethod(config(), OBS, ACT, contexts, expandable=expandable,
-                           distill=expandable, rng=np.random.default_rng(0))
+    return multihead(config(), OBS, ACT, contexts, expandable=expandable,
+                     distill=expandable, rng=np.random.default_rng(0))
 
 
 def test_dacorl_keys_are_the_detector_infer_on_the_cached_features():
@@ -44,12 +44,12 @@ def test_dacorl_keys_are_the_detector_infer_on_the_cached_features():
         m.start_period(t, expl([c]), 0)
     assert m.num_contexts == 3
     feats = [(2.9, 0.3), (0.1, -0.2), (0.2, 2.6), (3.1, 0.0), (-0.1, 3.3), (1.4, 0.0)]
-    det = m.contexts
+    det = m.contexts.model
     state = (det.centroids.copy(), det.counts.copy())
     keys = m.select(expl(feats), np.array([9, 9, 9, 9, 9, 9]))
     assert keys.tolist() == [det.infer(np.asarray(x)) for x in feats] == [1, 0, 2, 1, 2, 0]
     assert np.array_equal(det.centroids, state[0]) and np.array_equal(det.counts, state[1])
-    assert m.num_contexts == 3 and m.head == 2  # selection leaves training state alone
+    assert m.num_contexts == 3 and m.layout.head == 2  # selection leaves training state alone
 
 
 def test_oracle_routes_by_label_not_by_feature():
@@ -97,13 +97,13 @@ def test_act_selected_acts_each_row_with_its_key_in_any_order():
     for t, c in enumerate(CENTRES):
         m.start_period(t, expl([c]), 0)
     with torch.no_grad():
-        for k, h in enumerate(m.policy.heads):
+        for k, h in enumerate(m.layout.policy.heads):
             h.out.bias.fill_(10.0 * k)
             h.log_std.fill_(-20.0)
     obs = np.random.default_rng(0).normal(size=(7, OBS))
     keys = np.array([2, 0, 0, 1, 2, 2, 0])
     det = m.act_selected(obs, keys, None, True)
-    want = np.stack([m.policy.act_numpy(obs[i:i + 1], int(k), None, True)[0]
+    want = np.stack([m.layout.policy.act_numpy(obs[i:i + 1], int(k), None, True)[0]
                      for i, k in enumerate(keys)])
     assert np.allclose(det, want, atol=1e-5)
     sto = m.act_selected(obs, keys, np.random.default_rng(1), False)
@@ -117,9 +117,9 @@ def test_context_state_reports_the_detector():
         m.start_period(t, expl([c]), 0)
     s = m.context_state()
     assert s["num_contexts"] == 2
-    assert np.allclose(s["centroids"], m.contexts.centroids)
+    assert np.allclose(s["centroids"], m.contexts.model.centroids)
     assert s["counts"] == [1.0, 1.0]
-    assert np.allclose(s["posterior"], m.contexts.last_posterior)
+    assert np.allclose(s["posterior"], m.contexts.model.last_posterior)
     assert len(s["posterior"]) == 2  # over the context kept and the new one
 
 

@@ -17,8 +17,8 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from omegaconf import OmegaConf
 
+from bench.logging_cost import quick_run_records
 from dacorl.tracking import McapSink, make_sinks, read_mcap, recover_mcap
-from dacorl.tracking.bench import quick_run_records
 from dacorl.tracking.check import check_run, main, recover_rrd
 from dacorl.tracking.rerun_sink import RerunSink, rerun_cli
 

@@ -4,6 +4,10 @@ defaults:
   - cdkd_schema
 
 name: cdkd
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: kmeans
+heads: fixed
+guards: [distill]
 assumes:
   task_labels: false
   num_contexts: true          # K is given

@@ -5,6 +5,11 @@ defaults:
   - crlunsup_schema
 
 name: crlunsup_ewc
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: reward_shift
+heads: single
+guards: [ewc]
+ewc_trigger: shift            # consolidate at each detected shift
 assumes:
   task_labels: false
   num_contexts: false

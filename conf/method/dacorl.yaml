@@ -1,8 +1,12 @@
 # DaCoRL: CRP context detection + expandable multi-head policy + distillation (SPEC 2).
 defaults:
-  - distill_method_schema
+  - method_schema
 
 name: dacorl
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: crp
+heads: expandable
+guards: [distill]
 assumes:
   task_labels: false
   num_contexts: false

@@ -4,6 +4,10 @@ defaults:
   - llirl_schema
 
 name: llirl
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: env_models
+heads: networks
+guards: []
 assumes:
   task_labels: false
   num_contexts: false

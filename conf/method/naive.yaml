@@ -3,6 +3,10 @@ defaults:
   - method_schema
 
 name: naive
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: single
+heads: single
+guards: []
 assumes:
   task_labels: false
   num_contexts: false

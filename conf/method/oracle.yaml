@@ -1,8 +1,12 @@
 # Oracle: DaCoRL with the detector replaced by the generating-cluster labels (K_T = 4).
 defaults:
-  - distill_method_schema
+  - method_schema
 
 name: oracle
+# the composition (dacorl.registry pins it for this name; docs/extending.md)
+context_model: labels
+heads: expandable
+guards: [distill]
 assumes:
   task_labels: true
   num_contexts: false

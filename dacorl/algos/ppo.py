@@ -37,6 +37,7 @@ import torch
 from dacorl.algos.reinforce import ExtraLoss, flat_steps, make_optimizer
 from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
+from dacorl.state import from_plain, to_plain
 
 
 def baseline_features(obs: np.ndarray, time_scale: float = 100.0) -> np.ndarray:
@@ -120,6 +121,13 @@ class PPO:
     def add_params(self, params) -> None:
         """Register parameters created after construction (a new head)."""
         self.opt.add_param_group({"params": list(params)})
+
+    def state_dict(self) -> dict:
+        return {"opt": self.opt.state_dict(), "baseline": to_plain(self.baseline.weights)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.opt.load_state_dict(state["opt"])
+        self.baseline.weights = from_plain(state["baseline"])
 
     def update(self, rollout: Rollout, head: int, extra_loss: ExtraLoss | None = None) -> dict:
         cfg = self.cfg

@@ -51,6 +51,12 @@ class Reinforce:
         """Register parameters created after construction (a new head)."""
         self.opt.add_param_group({"params": list(params)})
 
+    def state_dict(self) -> dict:
+        return {"opt": self.opt.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.opt.load_state_dict(state["opt"])
+
     def update(self, rollout: Rollout, head: int, extra_loss: ExtraLoss | None = None) -> dict:
         obs, act, m = flat_steps(rollout)
         returns = torch.from_numpy(rollout.discounted_returns(self.cfg.gamma)[m].astype(np.float32))

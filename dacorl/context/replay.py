@@ -1,7 +1,7 @@
 """The context-detection features a run sees, recomputed without training.
 
-The runner explores each period's task, in period order, with the generator
-``np.random.default_rng([seed, DETECTION_STREAM])`` before training on it (SPEC 2.1). Replaying
+The runner explores each period's task, in period order, with the learning stream
+``detection`` (:mod:`dacorl.streams`) before training on it (SPEC 2.1). Replaying
 exactly those calls gives the very features, and so the very contexts, that a DaCoRL run of
 learning seed ``seed`` forms. CDKD's ``num_contexts=auto`` and the analysis use this.
 """
@@ -10,16 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from dacorl import streams
 from dacorl.context.crp import CRPContextDetector
 from dacorl.context.features import explore
 from dacorl.envs.base import TaskFamily
 
-#: the runner's random stream of context-detection exploration: default_rng([seed, 2])
-DETECTION_STREAM = 2
-
 
 def detection_rng(seed: int) -> np.random.Generator:
-    return np.random.default_rng([int(seed), DETECTION_STREAM])
+    return streams.learning(seed, "detection")
 
 
 def run_features(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: int,

@@ -1,24 +1,46 @@
-"""Environment families: navigation (REINFORCE) and, later, MuJoCo locomotion (PPO)."""
+"""Environment families by ``env.family`` (dacorl.registry.ENV_FAMILIES): navigation
+(REINFORCE) and MuJoCo locomotion (PPO)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from dacorl.envs.base import AugmentedBatch, BatchDynamics, TaskFamily
 from dacorl.envs.navigation import NavigationFamily
+from dacorl.registry import ENV_FAMILIES
 
-__all__ = ["AugmentedBatch", "BatchDynamics", "TaskFamily", "make_family", "register_gym_envs"]
+__all__ = ["AugmentedBatch", "BatchDynamics", "TaskFamily", "make_family", "register_family",
+           "register_gym_envs"]
+
+
+def _navigation(env_cfg) -> TaskFamily:
+    return NavigationFamily(int(env_cfg.nav_type), horizon=int(env_cfg.horizon))
+
+
+def _locomotion(env_cfg) -> TaskFamily:
+    # imported here: navigation runs need neither mujoco nor its models
+    from dacorl.envs.locomotion import LocomotionFamily
+
+    return LocomotionFamily(str(env_cfg.name), horizon=int(env_cfg.horizon))
+
+
+#: env.family -> builder of its TaskFamily from the env config (names: dacorl.registry)
+FAMILY_BUILDERS: dict[str, Callable] = {"navigation": _navigation, "locomotion": _locomotion}
+
+
+def register_family(name: str, about: str, builder: Callable) -> None:
+    """Add an env family (a plug-in or a test): ``builder(env_cfg) -> TaskFamily``."""
+    ENV_FAMILIES[name] = about
+    FAMILY_BUILDERS[name] = builder
 
 
 def make_family(env_cfg) -> TaskFamily:
     """The task family an ``env`` config option describes."""
-    if env_cfg.family == "navigation":
-        return NavigationFamily(int(env_cfg.nav_type), horizon=int(env_cfg.horizon))
-    if env_cfg.family == "locomotion":
-        # imported here: navigation runs need neither mujoco nor its models
-        from dacorl.envs.locomotion import LocomotionFamily
-
-        return LocomotionFamily(str(env_cfg.name), horizon=int(env_cfg.horizon))
-    raise ValueError(f"env.family must be one of: navigation, locomotion "
-                     f"(got {env_cfg.family!r})")
+    builder = FAMILY_BUILDERS.get(env_cfg.family)
+    if builder is None:
+        raise ValueError(f"env.family must be one of: {', '.join(ENV_FAMILIES)} "
+                         f"(got {env_cfg.family!r})")
+    return builder(env_cfg)
 
 
 def register_gym_envs() -> None:

@@ -1,22 +1,26 @@
-"""Continual-learning methods, by config name (``method=<name>``)."""
+"""Continual-learning methods as compositions of pieces (``dacorl.registry`` lists them).
+
+``make_method`` (in :mod:`dacorl.methods.build`) is imported lazily: the config checks import
+``dacorl.methods.schemas`` and must not load torch.
+"""
 
 from __future__ import annotations
 
-from dacorl.methods.base import Method
-from dacorl.methods.cdkd import build_cdkd
-from dacorl.methods.crlunsup import build_crlunsup_ewc
-from dacorl.methods.llirl import build_llirl
-from dacorl.methods.multihead import build_dacorl, build_naive, build_oracle
+from typing import TYPE_CHECKING
 
-BUILDERS = {"dacorl": build_dacorl, "oracle": build_oracle, "naive": build_naive,
-            "crlunsup_ewc": build_crlunsup_ewc, "cdkd": build_cdkd, "llirl": build_llirl}
+if TYPE_CHECKING:
+    from dacorl.methods.base import Method
+    from dacorl.methods.build import make_method
 
 
-def make_method(cfg, obs_dim: int, act_dim: int, rng) -> Method:
-    name = cfg.method.name
-    if name not in BUILDERS:
-        raise ValueError(f"method must be one of: {', '.join(BUILDERS)} (got {name!r})")
-    return BUILDERS[name](cfg, obs_dim, act_dim, rng)
+def __getattr__(name: str):
+    if name == "make_method":
+        from dacorl.methods.build import make_method
+        return make_method
+    if name == "Method":
+        from dacorl.methods.base import Method
+        return Method
+    raise AttributeError(f"module 'dacorl.methods' has no attribute {name!r}")
 
 
-__all__ = ["BUILDERS", "Method", "make_method"]
+__all__ = ["Method", "make_method"]

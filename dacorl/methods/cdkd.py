@@ -2,7 +2,8 @@
 
 Context division by sequential k-means with K fixed in advance on the task features of SPEC 2.1,
 a multi-head policy with all K heads from the first period, and DaCoRL's distillation over all
-heads. Everything but the context model is :class:`MultiHeadMethod`.
+heads. The method is the composition kmeans x fixed x [distill] (dacorl.registry): this module
+holds its context model.
 """
 
 from __future__ import annotations
@@ -10,9 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from dacorl.context.replay import detect, run_features
-from dacorl.envs import make_family
-from dacorl.methods.multihead import MultiHeadMethod
-from dacorl.tasks import sequence_from_config
 
 
 class SequentialKMeans:
@@ -74,29 +72,10 @@ def resolve_num_contexts(cfg) -> tuple[int, str]:
     k = cfg.method.num_contexts
     if k != "auto":
         return int(k), "fixed"
-    family = make_family(cfg.env)
-    seq = sequence_from_config(family, cfg.tasks)
-    feats = run_features(family, seq.params, seq.perm, cfg.context.feature_episodes, cfg.seed)
+    from dacorl.build import build_setup
+
+    setup = build_setup(cfg)
+    seq = setup.tasks
+    feats = run_features(setup.family, seq.params, seq.perm, cfg.context.feature_episodes,
+                         cfg.seed)
     return detect(feats, cfg.context.alpha, cfg.context.sigma).num_contexts, "auto"
-
-
-class CDKD(MultiHeadMethod):
-    def __init__(self, cfg, obs_dim: int, act_dim: int, k: int, rng: np.random.Generator,
-                 k_source: str = "fixed"):
-        # expandable=True only so that the head follows the context label; with K heads in
-        # place from the start no expansion ever happens.
-        super().__init__(cfg, obs_dim, act_dim, SequentialKMeans(k), expandable=True,
-                         distill=True, rng=rng)
-        for _ in range(k - 1):
-            self.policy.add_head()  # fresh random weights: K independent heads
-            self.algo.add_params(self.policy.heads[-1].parameters())
-        self.k_source = k_source
-
-    def summary_extra(self):
-        return {"cdkd": {"K": self.contexts.k, "K_source": self.k_source,
-                         "counts": self.contexts.counts.tolist()}}
-
-
-def build_cdkd(cfg, obs_dim, act_dim, rng):
-    k, source = resolve_num_contexts(cfg)
-    return CDKD(cfg, obs_dim, act_dim, k, rng, source)

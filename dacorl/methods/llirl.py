@@ -45,6 +45,9 @@ posterior is then the prior's, and one cluster takes almost every task (docs/lli
 ARI ~0 on every navigation type). The product is the likelihood of all the windows; it has no
 parameter of its own.
 
+The method is the composition env_models x networks x [] (``dacorl.registry``): this module
+holds its model library; ``dacorl.methods.contexts.EnvModelContexts`` adapts it.
+
 All models live in stacked weight tensors (one batched matmul for K models) with a
 hand-written Adam that takes a learning rate per model: exact per-model Adam.
 """
@@ -56,10 +59,7 @@ import math
 import numpy as np
 import torch
 
-from dacorl.algos import make_algo
-from dacorl.methods.base import Method
 from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS
-from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
 
 TARGETS, VARIANTS = LLIRL_TARGETS, LLIRL_VARIANTS
@@ -359,133 +359,21 @@ def resolve_target(cfg) -> str:
                      f"{cfg.env.family!r}; set method.target to one of {', '.join(TARGETS)}")
 
 
-class LLIRL(Method):
-    def __init__(self, cfg, obs_dim: int, act_dim: int, rng: np.random.Generator):
-        super().__init__()
-        m = cfg.method
-        self.name = m.name
-        self.cfg = cfg
-        self.rng = rng
-        self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.H = int(m.window)
-        self.stride = int(m.window_stride)
-        if self.H < 1 or self.stride < 1:
-            raise ValueError("method.window and method.window_stride must be >= 1")
-        self.target = resolve_target(cfg)
-        if self.target not in TARGETS:
-            raise ValueError(f"method.target must be one of: {', '.join(TARGETS)} "
-                             f"(got {self.target!r})")
-        if m.variant not in VARIANTS:
-            raise ValueError(f"method.variant must be one of: {', '.join(VARIANTS)} "
-                             f"(got {m.variant!r})")
-        self.library: ModelLibrary | None = None  # sized by the raw observation, at task 1
-        self.policies: list[MultiHeadPolicy] = []
-        self.algos = []
-        self.current = 0
-        self._sel_cache: dict[int, dict] = {}
-
-    @property
-    def num_contexts(self) -> int:
-        return 0 if self.library is None else self.library.num_clusters
-
-    def _windows(self, rollout: Rollout, raw_index) -> tuple[np.ndarray, np.ndarray,
-                                                              np.ndarray]:
-        return make_windows(raw_rollout(rollout, raw_index), self.H, self.target, self.stride)
-
-    def _make_library(self, raw_dim: int) -> ModelLibrary:
-        m = self.cfg.method
-        n_in = self.H * (raw_dim + self.act_dim)
-        n_out = self.H * {"reward": 1, "next_state": raw_dim, "both": 1 + raw_dim}[self.target]
-        return ModelLibrary(n_in, n_out, hidden=int(m.model_hidden), sigma=float(m.sigma),
-                            concentration=float(m.concentration), lr=float(m.model_lr),
-                            batch=int(m.model_batch), init_epochs=int(m.init_epochs),
-                            shared_pool=int(m.shared_pool), rng=self.rng,
-                            variant=str(m.variant))
-
-    def _add_policy(self) -> None:
-        policy = MultiHeadPolicy(self.obs_dim, self.act_dim, hidden=self.cfg.algo.hidden)
-        if self.policies:  # a new cluster starts from a uniformly chosen existing policy
-            src = self.policies[int(self.rng.integers(len(self.policies)))]
-            policy.load_state_dict(src.state_dict())
-            policy.refresh_numpy_views()
-        self.policies.append(policy)
-        self.algos.append(make_algo(self.cfg.algo, policy))
-
-    def start_period(self, period, exploration, label):
-        if self.library is None:
-            self.library = self._make_library(len(exploration.raw_index))
-        x, y, _ = self._windows(exploration.task_rollout(0), exploration.raw_index)
-        z, added = self.library.assign(x, y)
-        if added:
-            self._add_policy()
-            self.events.append(("new_cluster", f"cluster {z} added (K={self.num_contexts})"))
-        self.current = z
-        self.assignments.append(z)
-        return z
-
-    def act(self, obs, rng):
-        return self.policies[self.current].act_numpy(obs, 0, rng)
-
-    def update(self, rollout):
-        return self.algos[self.current].update(rollout, 0, None)
-
-    def select(self, exploration, labels):
-        # The runner passes the same Exploration at every test (computed once per run): its
-        # windows are cut once and each model's likelihoods computed once per parameter state.
-        cached = self._sel_cache.get(id(exploration))
-        if cached is None or cached["exploration"] is not exploration:
-            x, y, cols = self._windows(exploration.rollout, exploration.raw_index)
-            cached = {"exploration": exploration, "x": x, "y": y,
-                      "task": cols // exploration.episodes, "ll": {}}
-            self._sel_cache[id(exploration)] = cached
-        return self.library.infer_many(cached["x"], cached["y"], cached["task"],
-                                       exploration.num_tasks, cached["ll"])
-
-    def __getstate__(self):  # checkpoints: the selection cache is rebuilt on demand
-        return {**self.__dict__, "_sel_cache": {}}
-
-    def act_selected(self, obs, keys, rng, deterministic):
-        keys = np.asarray(keys)
-        out = np.empty((len(obs), self.act_dim))
-        for k in np.unique(keys):
-            rows = keys == k
-            out[rows] = self.policies[int(k)].act_numpy(obs[rows], 0, rng, deterministic)
-        return out
-
-    def context_state(self):
-        last = {} if self.library is None else self.library.last
-        return {"num_contexts": self.num_contexts,
-                "counts": [] if self.library is None else list(self.library.counts),
-                "posterior": last.get("posterior", []),
-                "log_likelihood": last.get("log_likelihood", [])}
-
-    def summary_extra(self):
-        return {"llirl": {"target": self.target, "window": self.H,
-                          "variant": str(self.cfg.method.variant),
-                          "cluster_counts": [] if self.library is None
-                          else list(self.library.counts)}}
-
-
-def build_llirl(cfg, obs_dim, act_dim, rng):
-    return LLIRL(cfg, obs_dim, act_dim, rng)
-
-
 # ---- clustering only, as a run does it (docs/llirl.md) ------------------------------------
 def cluster_sequence(cfg) -> dict:
     """LLIRL's clustering of ``cfg``'s task sequence with the run's streams (torch seed, the
     method's generator, the context-detection exploration), no policy training: what a run's
     ``context_assignments`` are. Returns K, ARI, the counts and the assignments."""
+    from dacorl import streams
+    from dacorl.build import build_method, build_setup
     from dacorl.context import explore
-    from dacorl.context.replay import detection_rng
-    from dacorl.envs import make_family
     from dacorl.metrics import adjusted_rand_index
-    from dacorl.tasks import sequence_from_config
 
-    family = make_family(cfg.env)
-    seq = sequence_from_config(family, cfg.tasks)
+    setup = build_setup(cfg)
+    family, seq = setup.family, setup.tasks
     torch.manual_seed(cfg.seed)
-    method = LLIRL(cfg, family.obs_dim, family.act_dim, np.random.default_rng([cfg.seed, 1]))
-    feat_rng = detection_rng(cfg.seed)
+    method = build_method(cfg, setup)
+    feat_rng = streams.learning(cfg.seed, "detection")
     for period in range(seq.num_tasks):
         expl = explore(family, seq.params[period:period + 1], seq.perm,
                        cfg.context.feature_episodes, feat_rng)
@@ -494,7 +382,7 @@ def cluster_sequence(cfg) -> dict:
     return {"env": cfg.env.name, "tasks_seed": int(cfg.tasks.seed),
             "variant": str(cfg.method.variant), "K": method.num_contexts,
             "ari": float(adjusted_rand_index(seq.labels, z)),
-            "counts": [int(c) for c in method.library.counts],
+            "counts": [int(c) for c in method.contexts.library.counts],
             "assignments": [int(a) for a in z], "labels": seq.labels.tolist()}
 
 

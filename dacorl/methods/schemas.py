@@ -15,19 +15,6 @@ class Assumes:
 
 
 @dataclass
-class MethodConfig:
-    name: str = MISSING
-    assumes: Assumes = field(default_factory=Assumes)
-
-
-@dataclass
-class DistillMethodConfig(MethodConfig):
-    kd_lambda: float = 0.001  # conf/experiment/select_kd_lambda.yaml
-    distill_current_head: bool = True  # Eq. 13 sums over every head, the trained one included
-    distill_states: int = 256
-
-
-@dataclass
 class EWCFamilyDefaults:
     """One env family's CRL-Unsup values, chosen blind on tasks.seed=1 (docs/crlunsup.md).
 
@@ -40,27 +27,42 @@ class EWCFamilyDefaults:
 
 
 @dataclass
-class CRLUnsupConfig(MethodConfig):
-    long_window: int = 50
-    short_window: int = 6
-    cooldown: int = 50  # updates after a detection during which no other one can fire
-    threshold: float | None = None  # null: per_family[env.family].threshold
+class MethodConfig:
+    """Every method: its name, what it is told, its composition (dacorl.registry) and the
+    keys of the forgetting guards, so any method can take either guard (an ablation)."""
+
+    name: str = MISSING
+    assumes: Assumes = field(default_factory=Assumes)
+    context_model: str = MISSING  # registry.CONTEXT_MODELS
+    heads: str = MISSING  # registry.HEAD_LAYOUTS
+    guards: list[str] = field(default_factory=list)  # registry.GUARDS
+    # the distillation guard (Eq. 13)
+    kd_lambda: float = 0.001  # conf/experiment/select_kd_lambda.yaml
+    distill_current_head: bool = True  # Eq. 13 sums over every head, the trained one included
+    distill_states: int = 256
+    # the EWC guard
     lambda_ewc: float | None = None  # null: per_family[env.family].lambda_ewc
-    # Chosen blind on tasks.seed=1 by the rules of docs/crlunsup.md (conf/method/
-    # crlunsup_ewc.yaml carries the same values):
-    # navigation (navigation_type1, 50 tasks, quick): MAD sigma of diff 0.85 -> threshold
-    # -4.2; lambda grid {0.01, 0.1, 1, 10} + the edge step 0.001: R_bar_ave -19.55 (0.001)
-    # > -20.41 > -21.86 > -23.83 > -25.07 (10); lambda 0 (reference) gave -18.97.
-    # locomotion (hopper, 6 tasks, quick): MAD sigma of diff 11.7 -> threshold -59;
-    # lambda grid {0.1, 10} + the edge step 0.01: R_bar_ave -14.53 (0.01) > -15.62 (0.1) >
-    # -21.60 (10); lambda 0 (reference) gave -15.88.
+    ewc_trigger: str = "period"  # consolidate at each task boundary, or at a detected shift
+    # Chosen blind on tasks.seed=1 for CRL-Unsup by the rules of docs/crlunsup.md
+    # (conf/method/crlunsup_ewc.yaml carries the same values, with the measurements):
+    # threshold of the reward-shift detector, lambda_ewc of the EWC guard.
     per_family: dict[str, EWCFamilyDefaults] = field(default_factory=lambda: {
         "navigation": EWCFamilyDefaults(threshold=-4.2, lambda_ewc=0.001),
         "locomotion": EWCFamilyDefaults(threshold=-59.0, lambda_ewc=0.01)})
 
 
 @dataclass
-class CDKDConfig(DistillMethodConfig):
+class CRLUnsupConfig(MethodConfig):
+    """The reward-shift context model's keys (the EWC guard's are in MethodConfig)."""
+
+    long_window: int = 50
+    short_window: int = 6
+    cooldown: int = 50  # updates after a detection during which no other one can fire
+    threshold: float | None = None  # null: per_family[env.family].threshold
+
+
+@dataclass
+class CDKDConfig(MethodConfig):
     # K: "auto" = the number of contexts DaCoRL's detector forms on the same sequence with the
     # same settings and exploration streams (paper l.485); an integer >= 1 fixes K.
     num_contexts: Any = "auto"
@@ -89,7 +91,6 @@ class LLIRLConfig(MethodConfig):
 
 def register_method_schemas(cs) -> None:
     cs.store(group="method", name="method_schema", node=MethodConfig)
-    cs.store(group="method", name="distill_method_schema", node=DistillMethodConfig)
     cs.store(group="method", name="crlunsup_schema", node=CRLUnsupConfig)
     cs.store(group="method", name="cdkd_schema", node=CDKDConfig)
     cs.store(group="method", name="llirl_schema", node=LLIRLConfig)

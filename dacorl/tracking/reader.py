@@ -30,6 +30,7 @@ class McapRecovery:
     metadata: dict[str, dict] = field(default_factory=dict)
     complete: bool = False  # the footer was read: the writer finished the file
     error: str | None = None  # why reading stopped early (None when complete)
+    raw_error: str | None = None  # the same as "<type>: <message>", message empty or not
     file_bytes: int = 0
     good_bytes: int = 0  # end of the last record that decoded completely
     num_messages: int = 0
@@ -88,6 +89,7 @@ def recover_mcap(path: str | os.PathLike) -> McapRecovery:
                 rec.good_bytes = f.tell()
         except Exception as e:  # noqa: BLE001 - any decoding error marks the end of the data
             rec.error = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+            rec.raw_error = f"{type(e).__name__}: {e}"
     if rec.complete:
         rec.good_bytes = rec.file_bytes
     return rec

@@ -1,4 +1,5 @@
-"""Where a MuJoCo training iteration spends its time, measured side by side in one process.
+"""MuJoCo locomotion: where a training iteration spends its time, measured side by side in one
+process (``python -m bench --envs hopper halfcheetah ant``).
 
 :func:`bench_locomotion` times, for ``iterations`` training iterations of a fresh PPO policy:
 
@@ -170,6 +171,12 @@ def _bench(env_name: str, iterations: int) -> dict:
         # (e) gymnasium's vector env for comparison
         rows["sync_vector_env"].append(_sync_vector_env(env_name, rng, family.horizon))
 
+    return _summary(env_name, iterations, family.horizon, rows)
+
+
+def _summary(env_name: str, iterations: int, horizon: int,
+             rows: dict[str, list[float]]) -> dict:
+    """The medians of the per-iteration ``rows`` (seconds) in ms, per-step us and the ratio."""
     med = {k: float(np.median(v)) for k, v in rows.items()}
     ms = {k: med[k] * 1e3 for k in ("iteration", "collect", "physics", "policy", "update",
                                     "physics_full", "sync_vector_env")}
@@ -177,7 +184,7 @@ def _bench(env_name: str, iterations: int) -> dict:
     # per-iteration ratios first, then their median: robust to a noisy neighbour on the machine
     ratios = [rows["iteration"][i] / (rows["physics"][i] + rows["policy"][i] + rows["update"][i])
               for i in range(iterations)]
-    full_steps = BATCH * family.horizon
+    full_steps = BATCH * horizon
     return {
         "env": env_name,
         "iterations": iterations,

@@ -1,14 +1,15 @@
 """What logging costs: the records of one protocol=quick navigation run pushed through both
 sinks (flushes included), side by side with the wall time of such a run.
 
-The budget is 3% of the run. ``bench_logging()`` returns the figures; the benchmark command
-prints them.
+The budget is 3% of the run. ``bench_logging()`` returns the figures; ``python -m bench
+--logging`` prints them (``python -m bench.logging_cost [QUICK_WALL_S]``: the JSON alone).
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,8 @@ BUDGET_PCT = 3.0
 
 
 def quick_run_records(num_tasks: int = 50, iterations_per_task: int = 100, eval_every: int = 10,
-                      feature_dim: int = 4, seed: int = 0):
+                      feature_dim: int = 4,
+                      seed: int = 0) -> Iterator[tuple[str | None, dict]]:
     """(topic, record) in the runner's order for a run of this shape; a ``None`` topic marks
     a ``tracker.flush()``. Shapes and types follow the runner (numpy arrays included)."""
     rng = np.random.default_rng(seed)
@@ -90,7 +92,7 @@ def _reduced_run_wall(scale: int) -> float:
     from dacorl.runner import run
 
     register_configs()
-    conf = Path(__file__).resolve().parents[2] / "conf"
+    conf = Path(__file__).resolve().parents[1] / "conf"
     ipt = 100 // scale
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         cfg = compose("config", overrides=[

@@ -1,7 +1,5 @@
-"""Benchmarks, measured side by side in one process with one torch thread.
-
-    python -m dacorl.bench                 # navigation: iteration vs. its network-math floor
-    python -m dacorl.bench --envs navigation_type1 navigation_type3 --repeats 30
+"""Navigation: a whole training iteration against the network math it cannot avoid, measured
+side by side in one process with one torch thread (``python -m bench --envs navigation_type1``).
 
 For each env it times, interleaved round-robin so machine noise hits all alike (medians):
 
@@ -18,29 +16,31 @@ For each env it times, interleaved round-robin so machine noise hits all alike (
 
 from __future__ import annotations
 
-import argparse
 import copy
-import json
 import statistics
 import time
+from dataclasses import asdict
 
 import gymnasium as gym
 import numpy as np
 import torch
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
-from dacorl.config import AlgoConfig
+from dacorl.build import build_setup
+from dacorl.config import AlgoConfig, EnvConfig, TasksConfig
 from dacorl.context import CRPContextDetector, SingleContext
 from dacorl.envs import AugmentedBatch
 from dacorl.envs.navigation import NavigationFamily
-from dacorl.methods.multihead import MultiHeadMethod
+from dacorl.methods.compose import ComposedMethod
+from dacorl.methods.contexts import FeatureContexts
+from dacorl.methods.guards import Distillation
+from dacorl.methods.layouts import SharedHeads
 from dacorl.policy import MultiHeadPolicy, gaussian_kl, gaussian_log_prob
 from dacorl.rollout import collect
-from dacorl.tasks import build_task_sequence
 from dacorl.threads import use_one_thread
 
 
-def _cfg(method: str):
+def _cfg(method: str) -> DictConfig:
     return OmegaConf.create({
         "method": {"name": method, "kd_lambda": 1.0, "distill_current_head": False,
                    "distill_states": 256},
@@ -49,8 +49,8 @@ def _cfg(method: str):
     })
 
 
-def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng,
-                     teacher: MultiHeadPolicy | None = None) -> None:
+def _floor_iteration(policy: MultiHeadPolicy, opt: torch.optim.Optimizer, obs_dim: int,
+                     rng: np.random.Generator, teacher: MultiHeadPolicy | None = None) -> None:
     obs = rng.normal(size=(16, obs_dim)).astype(np.float32)
     states, acts = np.empty((100, 16, obs_dim), np.float32), np.empty((100, 16, 2), np.float32)
     for t in range(100):
@@ -77,15 +77,21 @@ def _floor_iteration(policy: MultiHeadPolicy, opt, obs_dim: int, rng,
     opt.step()
 
 
-def _method(name: str, family, heads: int, rng):
+def _method(name: str, family: NavigationFamily, heads: int,
+            rng: np.random.Generator) -> ComposedMethod:
+    cfg = _cfg(name)
     if name == "naive":
-        m = MultiHeadMethod(_cfg("naive"), family.obs_dim, family.act_dim, SingleContext(),
-                            expandable=False, distill=False, rng=rng)
+        layout = SharedHeads(family.obs_dim, family.act_dim, cfg.algo, mode="single",
+                             head_init="nearest_head", rng=rng)
+        m = ComposedMethod("naive", FeatureContexts(SingleContext()), layout, [], rng=rng)
         m.start_period(0, None, 0)
         return m
     det = CRPContextDetector(alpha=1e9, sigma=1e-3)  # every task its own context
-    m = MultiHeadMethod(_cfg("dacorl"), family.obs_dim, family.act_dim, det, expandable=True,
-                        distill=True, rng=rng)
+    layout = SharedHeads(family.obs_dim, family.act_dim, cfg.algo, mode="expandable",
+                         head_init="nearest_head", rng=rng)
+    guard = Distillation(cfg.method.kd_lambda, states=cfg.method.distill_states,
+                         current_head=cfg.method.distill_current_head, rng=rng)
+    m = ComposedMethod("dacorl", FeatureContexts(det), layout, [guard], rng=rng)
 
     class _X:  # a one-task exploration stand-in: only the feature is read
         def __init__(self, k):
@@ -96,7 +102,8 @@ def _method(name: str, family, heads: int, rng):
     return m
 
 
-def _gym_loop(policy: MultiHeadPolicy, opt, nav_type: int, task, rng) -> None:
+def _gym_loop(policy: MultiHeadPolicy, opt: torch.optim.Optimizer, nav_type: int,
+              task: np.ndarray, rng: np.random.Generator) -> None:
     envs = [gym.make("dacorl/Navigation-v0", nav_type=nav_type, task=task) for _ in range(16)]
     obs_l, act_l, rew_l = [], [], []
     for env in envs:
@@ -123,12 +130,14 @@ def _gym_loop(policy: MultiHeadPolicy, opt, nav_type: int, task, rng) -> None:
 
 
 def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> dict:
+    """Medians (ms) of the jobs above over ``repeats`` interleaved rounds, and their ratios to
+    ``floor`` (and of the DaCoRL iterations to the floor with the same distillation math)."""
     use_one_thread()
     torch.manual_seed(0)
     nav_type = int(env_name[-1])
-    family = NavigationFamily(nav_type)
-    seq = build_task_sequence(family, seed=0, num_tasks=50, cluster_sizes=[12, 12, 12, 14],
-                              num_unseen=0, cluster_std=0.05, min_center_distance=0.2)
+    env = EnvConfig(name=env_name, family="navigation", nav_type=nav_type)
+    setup = build_setup({"env": asdict(env), "tasks": {**asdict(TasksConfig()), "num_unseen": 0}})
+    family, seq = setup.family, setup.tasks
     rng = np.random.default_rng(0)
     env = AugmentedBatch(family, np.repeat(seq.params[:1], 16, axis=0), seq.perm, rng)
     floor_policy = MultiHeadPolicy(family.obs_dim, 2)
@@ -176,62 +185,3 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     # dacorl_k1 has heads 0 and 1 (a period after the first); "k1" names one distilled head
     return out
 
-
-LOCOMOTION = ("hopper", "halfcheetah", "ant")
-
-
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m dacorl.bench", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--envs", nargs="+", default=["navigation_type1"],
-                    help="navigation_type1/2/3 and/or hopper halfcheetah ant")
-    ap.add_argument("--repeats", type=int, default=20)
-    ap.add_argument("--logging", action="store_true",
-                    help="also the cost of both sinks for a quick run's records")
-    ap.add_argument("--quick-wall-s", type=float, default=None,
-                    help="a measured protocol=quick run time to relate the logging cost to")
-    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    args = ap.parse_args(argv)
-    bad = [e for e in args.envs if not e.startswith("navigation_type") and e not in LOCOMOTION]
-    if bad:
-        ap.error(f"--envs: unknown {bad}; allowed: navigation_type1/2/3, {', '.join(LOCOMOTION)}")
-    results = [bench_navigation(e, args.repeats) for e in args.envs if e.startswith("navig")]
-    loco = []
-    if any(e in LOCOMOTION for e in args.envs):
-        from dacorl.bench_locomotion import bench_locomotion
-
-        loco = [bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs
-                if e in LOCOMOTION]
-    logging_cost = None
-    if args.logging:
-        from dacorl.tracking.bench import bench_logging
-
-        logging_cost = bench_logging(args.quick_wall_s)
-    if args.json:
-        print(json.dumps({"navigation": results, "locomotion": loco, "logging": logging_cost},
-                         indent=2))
-        return
-    for r in results:
-        print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
-        for k, v in r["median_ms"].items():
-            ratio = "" if k == "floor" else f"  {r['ratio_to_floor'][k]:.2f}x floor"
-            if k in r["ratio_to_own_floor"]:
-                own = "floor_k2" if k == "dacorl_k1" else "floor_k5"
-                ratio += f", {r['ratio_to_own_floor'][k]:.2f}x {own}"
-            print(f"  {k:10s} {v:8.2f}{ratio}")
-    for r in loco:
-        print(f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
-              f"unavoidable parts (physics {r['physics_ms']:.1f} + policy {r['policy_ms']:.1f} "
-              f"+ PPO update {r['update_ms']:.1f} ms); {r['steps_per_iteration']:.0f} steps; "
-              f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
-              f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
-              f"{r['sync_vector_env_us_per_step']:.0f}")
-    if logging_cost:
-        c = logging_cost
-        print(f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
-              f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
-              f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,88 @@
+"""Benchmarks, measured side by side in one process with one torch thread.
+
+    python -m bench                 # navigation: iteration vs. its network-math floor
+    python -m bench --envs navigation_type1 navigation_type3 --repeats 30
+    python -m bench --envs hopper halfcheetah ant     # MuJoCo: where an iteration's time goes
+    python -m bench --logging       # also the cost of logging a protocol=quick run
+
+Navigation envs are timed by bench.navigation, MuJoCo envs by bench.locomotion (half the
+repeats, at least 5) and ``--logging`` by bench.logging_cost; a table, or ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from bench import navigation
+from bench.navigation import bench_navigation
+
+LOCOMOTION = ("hopper", "halfcheetah", "ant")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m bench",
+                                 description=f"{__doc__}\n{navigation.__doc__}",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--envs", nargs="+", default=["navigation_type1"],
+                    help="navigation_type1/2/3 and/or hopper halfcheetah ant")
+    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--logging", action="store_true",
+                    help="also the cost of both sinks for a quick run's records")
+    ap.add_argument("--quick-wall-s", type=float, default=None,
+                    help="a measured protocol=quick run time to relate the logging cost to")
+    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    return ap
+
+
+def _print_table(results: list[dict], loco: list[dict], logging_cost: dict | None) -> None:
+    for r in results:
+        print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
+        for k, v in r["median_ms"].items():
+            ratio = "" if k == "floor" else f"  {r['ratio_to_floor'][k]:.2f}x floor"
+            if k in r["ratio_to_own_floor"]:
+                own = "floor_k2" if k == "dacorl_k1" else "floor_k5"
+                ratio += f", {r['ratio_to_own_floor'][k]:.2f}x {own}"
+            print(f"  {k:10s} {v:8.2f}{ratio}")
+    for r in loco:
+        print(f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
+              f"unavoidable parts (physics {r['physics_ms']:.1f} + policy {r['policy_ms']:.1f} "
+              f"+ PPO update {r['update_ms']:.1f} ms); {r['steps_per_iteration']:.0f} steps; "
+              f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
+              f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
+              f"{r['sync_vector_env_us_per_step']:.0f}")
+    if logging_cost:
+        c = logging_cost
+        print(f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
+              f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
+              f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmarks the flags pick and print their figures (a table, or JSON)."""
+    ap = _parser()
+    args = ap.parse_args(argv)
+    bad = [e for e in args.envs if not e.startswith("navigation_type") and e not in LOCOMOTION]
+    if bad:
+        ap.error(f"--envs: unknown {bad}; allowed: navigation_type1/2/3, {', '.join(LOCOMOTION)}")
+    results = [bench_navigation(e, args.repeats) for e in args.envs if e.startswith("navig")]
+    loco = []
+    if any(e in LOCOMOTION for e in args.envs):
+        from bench.locomotion import bench_locomotion
+
+        loco = [bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs
+                if e in LOCOMOTION]
+    logging_cost = None
+    if args.logging:
+        from bench.logging_cost import bench_logging
+
+        logging_cost = bench_logging(args.quick_wall_s)
+    if args.json:
+        print(json.dumps({"navigation": results, "locomotion": loco, "logging": logging_cost},
+                         indent=2))
+        return
+    _print_table(results, loco, logging_cost)
+
+
+if __name__ == "__main__":
+    main()
