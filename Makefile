@@ -59,6 +59,13 @@ bench: setup
 lint: setup
 	$(VENV)/bin/ruff check .
 
+# Fault injection on smoke runs (launch/faults.py): SIGKILL, SIGTERM, corrupt and planted
+# checkpoints, two processes, a full disk (a tmpfs, as root); prints case/expected/observed.
+faults: setup
+	$(PY) launch/faults.py $(ARGS)
+
+.PHONY: faults
+
 # Mutation testing (docs/mutation.md): mutmut 3 mutates the learning-signal modules listed in
 # pyproject's [tool.mutmut] and runs, for each mutant, the fast unit tests that reach it; then
 # prints the kill rate per module. Not part of `make test` (about 10 minutes here on one core).

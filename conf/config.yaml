@@ -14,6 +14,9 @@ seed: 0          # learning seed: networks, rollouts (the task sequence has task
 progress: true   # terminal progress bar (stderr, only on a terminal; never in the log file)
 
 hydra:
+  # .hydra/ is written by launch/train.py into a fresh run directory only: Hydra's own writing
+  # would rewrite a finished run's .hydra/ on every refused or skipped command
+  output_subdir: null
   run:
     dir: outputs/runs/${env.name}/${method.name}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
   sweep:

@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import signal
 import sys
-import threading
 from pathlib import Path
 
 import torch
 from tqdm import tqdm
 
+from dacorl import signals
 from dacorl.checkpoint import save_checkpoint
 from dacorl.loop import Callback, ContinualLoop
 from dacorl.tracking import Tracker
@@ -105,24 +104,17 @@ class ProgressCallback(Callback):
 class SignalCallback(Callback):
     """SIGTERM/SIGINT become a stop at the next iteration boundary (after a checkpoint)."""
 
-    def __init__(self):
-        self.signal_name = ""
-
-    def _handle(self, signum, frame):
-        self.signal_name = signal.Signals(signum).name
-
     def stop_reason(self):
-        return self.signal_name or None
+        return signals.requested()
 
     @contextlib.contextmanager
     def installed(self):
-        # Signals can only be handled on the main thread; under submitit, SIGTERM is part of
-        # its own requeue protocol (USR2 checkpoints and requeues; the job then resumes here).
-        if (threading.current_thread() is not threading.main_thread()
-                or os.environ.get("SUBMITIT_EXECUTOR")):
+        """The handlers for the run's lifetime; the process's earlier ones come back after
+        (unless the entry point installed them for the whole process: dacorl.signals)."""
+        if signals._installed or not signals.managed_here():
             yield self
             return
-        old = {s: signal.signal(s, self._handle) for s in (signal.SIGTERM, signal.SIGINT)}
+        old = {s: signal.signal(s, signals._handle) for s in (signal.SIGTERM, signal.SIGINT)}
         try:
             yield self
         finally:

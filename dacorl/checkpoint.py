@@ -42,8 +42,12 @@ def save_checkpoint(out_dir: Path, state: dict) -> Path:
     tmp = latest.with_suffix(".tmp")
     # No fsync: a killed process loses nothing the kernel already has; only a power cut
     # could, and fsync at every test costs more than the test itself on some disks.
-    with open(tmp, "wb") as f:
-        f.write(digest + b"\n" + payload)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(digest + b"\n" + payload)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk: the last good checkpoints stay as they are
+        raise
     if latest.exists():
         os.replace(latest, prev)
     os.replace(tmp, latest)

@@ -12,6 +12,10 @@ def write_atomic(path: str | os.PathLike, data: bytes | str) -> Path:
     """Replace ``path`` by ``data`` atomically (text is UTF-8); returns the path."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no partial temporary behind
+        raise
     return path

@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from dacorl import signals
 from dacorl.build import RunSetup, build_method, build_setup
 from dacorl.callbacks import (
     CheckpointCallback,
@@ -26,12 +27,13 @@ from dacorl.callbacks import (
     SignalCallback,
 )
 from dacorl.checkpoint import LATEST, PREVIOUS, CheckpointError, load_checkpoint
-from dacorl.config import ConfigError, validate
+from dacorl.config import validate
 from dacorl.files import write_atomic
 from dacorl.identity import check_identity, write_identity
 from dacorl.loop import ContinualLoop, Interrupted, LoopSettings
 from dacorl.provenance import git_info, versions
 from dacorl.run_state import RunState
+from dacorl.runlock import RunDirInUse, RunLock
 from dacorl.summary import build_summary
 from dacorl.threads import use_one_thread
 from dacorl.tracking import Tracker, make_sinks
@@ -39,7 +41,7 @@ from dacorl.tracking.reader import record_parts
 
 log = logging.getLogger("dacorl")
 
-__all__ = ["EXIT_INTERRUPTED", "Interrupted", "RunDirInUse", "run"]
+__all__ = ["EXIT_INTERRUPTED", "Interrupted", "RunDirInUse", "StorageError", "run"]
 
 PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
 # Measured single-core run times (docs/scaling.md "Cost of the full reproduction"), said
@@ -51,10 +53,6 @@ EXPECTED_TIME = {
     ("navigation", "paper"): "17-19 min", ("navigation", "quick"): "about 2.5 min",
 }
 EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "try again": the run is resumable
-
-
-class RunDirInUse(ConfigError):
-    """The run directory already holds a run that must not be overwritten."""
 
 
 def wants_resume(cfg) -> bool:
@@ -126,16 +124,46 @@ def log_start(cfg, setup: RunSetup, st: RunState, resumed: bool) -> None:
         log.info("expected time of this run on one core here (DaCoRL): %s", expected)
 
 
+class StorageError(Interrupted):
+    """An I/O error (a full disk, a permission lost) ended the run; the last good checkpoint
+    is kept: ``resume=true`` continues it once the cause is fixed."""
+
+
 def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     """Train ``cfg.method`` on the task sequence of ``cfg.env``; write the run directory.
 
     With ``cfg.resume`` (or under a SLURM requeue) an existing checkpoint in ``out_dir`` is
-    continued; the result is identical to an uninterrupted run's apart from timings.
+    continued; the result is identical to an uninterrupted run's apart from timings. The
+    directory is locked for the run's lifetime; SIGTERM/SIGINT (from the start on) and I/O
+    errors end it with :class:`Interrupted` (exit 75: resumable).
     """
     validate(cfg)
     use_one_thread()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    stop = SignalCallback()
+    requeued = int(os.environ.get("SLURM_RESTART_COUNT", "0") or 0) > 0
+    try:
+        with stop.installed(), RunLock(out_dir, wait_s=LOCK_WAIT_REQUEUED_S if requeued else 0):
+            return _run_locked(cfg, out_dir, stop)
+    except Interrupted:
+        signals.clear()  # honoured: a later run in this process starts clean
+        raise
+
+
+#: how long a requeued SLURM job waits for the original to release the run directory
+LOCK_WAIT_REQUEUED_S = 120.0
+
+
+def _stopped_before_training(stop: SignalCallback) -> None:
+    reason = stop.stop_reason()
+    if reason:
+        raise Interrupted(f"interrupted by {reason} during start-up, before any training of "
+                          "this part; nothing is lost: run the same command (with "
+                          "resume=true if it had checkpointed before) to continue")
+
+
+def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
     t_start = time.perf_counter()
     resume = wants_resume(cfg)
     done = check_run_dir(out_dir, cfg, resume)
@@ -158,6 +186,7 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
         method.load_state_dict(ckpt["method"])
         st.part += 1
         torch.set_rng_state(ckpt["torch_rng"])  # after the build, which draws from it
+    _stopped_before_training(stop)
 
     def elapsed() -> float:
         return st.elapsed_s + time.perf_counter() - t_start
@@ -168,26 +197,40 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
     ipt = cfg.protocol.iterations_per_task
     progress = ProgressCallback(setup.tasks.num_tasks * ipt, st.global_iteration(ipt),
                                 bool(cfg.progress))
-    stop = SignalCallback()
     callbacks = [RecordCallback(tracker), CheckpointCallback(out_dir, tracker),
                  FlushCallback(tracker), progress, stop]
+    failed = True
     try:
         loop = ContinualLoop(setup, method, st, LoopSettings.from_config(cfg), callbacks,
                              elapsed)
-        with stop.installed():
-            loop.run()
+        loop.run()
         generalization = loop.generalization(int(cfg.eval.generalization_episodes))
         summary = build_summary(cfg, setup, method, st, generalization, elapsed())
         tracker.log("/summary", summary)
         tracker.flush()  # the record holds its summary before summary.json exists: a kill in
         # between leaves a resumable run, a kill after it a finished one
         write_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
-        for name in (LATEST, PREVIOUS):  # the summary supersedes them; they cost disk
-            (out_dir / name).unlink(missing_ok=True)
-        log.info("done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
-                 summary["R_bar_ave"], summary["forgetting"], summary["num_contexts"],
-                 summary["ari"], summary["wall_time_s"])
-        return summary
+        failed = False
+    except OSError as e:
+        raise StorageError(_io_problem(e, st.global_iteration(ipt))) from None
     finally:
         progress.close()
-        tracker.close()
+        try:
+            tracker.close()
+        except OSError as e:  # a sink that cannot finish its file: never hides the first error
+            if not failed:
+                raise StorageError(_io_problem(e, st.global_iteration(ipt))) from None
+            log.warning("a record file could not be closed cleanly: %s", e)
+    for name in (LATEST, PREVIOUS):  # the summary supersedes them; they cost disk
+        (out_dir / name).unlink(missing_ok=True)
+    log.info("done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
+             summary["R_bar_ave"], summary["forgetting"], summary["num_contexts"],
+             summary["ari"], summary["wall_time_s"])
+    return summary
+
+
+def _io_problem(e: OSError, global_iteration: int) -> str:
+    where = f" ({e.filename})" if e.filename else ""
+    return (f"I/O error at global iteration {global_iteration}: {e.strerror or e}{where}; the "
+            "last good checkpoint is kept: fix the cause (e.g. free disk space) and run the "
+            "same command with resume=true")

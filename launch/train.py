@@ -5,16 +5,20 @@
 
 from __future__ import annotations
 
-import shutil
-import sys
-from pathlib import Path
+from dacorl import signals
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+signals.install()  # from here on SIGTERM/SIGINT end the run with exit 75, start-up included
 
-from dacorl.config import ConfigError, register_configs, validate
-from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run
+import shutil  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import hydra  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from dacorl.config import ConfigError, register_configs, validate  # noqa: E402
+from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run  # noqa: E402
 
 register_configs()
 CONF = str(Path(__file__).resolve().parent.parent / "conf")
@@ -22,6 +26,24 @@ CONF = str(Path(__file__).resolve().parent.parent / "conf")
 
 #: what Hydra writes into a job's directory before the job runs
 HYDRA_WRITES = {".hydra", "train.log"}
+#: what a directory holds once a run started in it
+RUN_FILES = ("summary.json", "checkpoint.pt", "checkpoint.prev.pt", "run_identity.json",
+             "metrics.mcap")
+
+
+def save_hydra_files(out_dir: Path, cfg: DictConfig) -> None:
+    """Hydra's own record of the job (``.hydra/config.yaml``, ``hydra.yaml``,
+    ``overrides.yaml``), written here, not by Hydra (``hydra.output_subdir: null``), and only
+    into a directory that holds no run yet: a refused, failing or skipped command never
+    rewrites what a run's directory says about it."""
+    if any((out_dir / name).exists() for name in RUN_FILES):
+        return
+    hc = HydraConfig.get()
+    d = out_dir / ".hydra"
+    d.mkdir(parents=True, exist_ok=True)
+    for name, node in (("config.yaml", cfg), ("hydra.yaml", OmegaConf.create({"hydra": hc})),
+                       ("overrides.yaml", hc.overrides.task)):
+        (d / name).write_text(OmegaConf.to_yaml(node))
 
 
 def remove_if_only_hydras(out_dir: Path) -> None:
@@ -40,6 +62,7 @@ def main(cfg: DictConfig) -> float:
         remove_if_only_hydras(out_dir)  # nothing half-written stays behind
         print(f"Error: {e}", file=sys.stderr)
         sys.exit(2)
+    save_hydra_files(out_dir, cfg)
     try:
         return run(cfg, out_dir)["R_bar_ave"]
     except Interrupted as e:

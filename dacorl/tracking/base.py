@@ -94,5 +94,13 @@ class Tracker:
             s.flush()
 
     def close(self) -> None:
+        """Close every sink, each in its own guard: one sink's failure (a full disk) neither
+        hides another's nor leaves it open; the first error is raised after all tried."""
+        errors = []
         for s in self.sinks:
-            s.close()
+            try:
+                s.close()
+            except Exception as e:  # noqa: BLE001 - re-raised below, after the others
+                errors.append(e)
+        if errors:
+            raise errors[0]

@@ -54,5 +54,7 @@ class McapSink(Sink):
     def close(self):
         if self._f.closed:
             return
-        self._w.finish()
-        self._f.close()
+        try:
+            self._w.finish()
+        finally:  # the file is closed even when the footer cannot be written (a full disk)
+            self._f.close()
