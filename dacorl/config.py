@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -142,103 +143,114 @@ def _numeric_leaves(cfg, prefix: str = ""):
             yield key, v
 
 
-def validate(cfg) -> None:
-    """Raise ConfigError naming the key and the allowed values for the first bad value."""
-    def bad(key, allowed, got):
-        raise ConfigError(f"{key} must be {allowed} (got {got!r})")
+def _bad(key: str, allowed: str, got) -> None:
+    raise ConfigError(f"{key} must be {allowed} (got {got!r})")
 
-    c, p, t, m = cfg.context, cfg.protocol, cfg.tasks, cfg.method
+
+def _is_count(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+
+
+#: (dotted key, test, allowed values): the range checks, in the order they are reported; a
+#: key the config does not have (e.g. algo.epochs under REINFORCE) is skipped
+RANGES: tuple[tuple[str, Callable, str], ...] = (
+    ("algo.gamma", lambda v: 0 < v <= 1, "in (0, 1]"),
+    ("algo.hidden", lambda v: v >= 1, ">= 1"),
+    ("algo.lr", lambda v: v > 0, "> 0"),
+    ("algo.max_grad_norm", lambda v: v >= 0, ">= 0 (0 = no clipping)"),
+    ("algo.epochs", lambda v: v >= 1, ">= 1"),
+    ("algo.clip", lambda v: v > 0, "> 0"),
+    ("algo.gae_lambda", lambda v: 0 <= v <= 1, "in [0, 1]"),
+    ("tasks.min_center_distance", lambda v: v >= 0, ">= 0"),
+    ("tasks.cluster_sizes", lambda v: len(v) > 0 and min(v) >= 1,
+     "a non-empty list of integers >= 1"),
+    ("context.alpha", lambda v: v >= 0, ">= 0"),
+    ("context.sigma", lambda v: v > 0, "> 0"),
+    ("context.feature_episodes", lambda v: v >= 1, ">= 1"),
+    ("method.kd_lambda", lambda v: 0 <= v <= 1, "in [0, 1]"),
+    ("method.num_contexts", lambda v: v == "auto" or _is_count(v), "auto or an integer >= 1"),
+    ("method.ewc_trigger", lambda v: v in ("period", "shift"), "one of period, shift"),
+    ("method.distill_states", lambda v: v >= 0, ">= 0 (0 = all states)"),
+    ("protocol.iterations_per_task", lambda v: v >= 1, ">= 1"),
+    ("tasks.cluster_std", lambda v: v >= 0, ">= 0"),
+    ("tasks.num_unseen", lambda v: v >= 0, ">= 0"),
+    ("head_init.name", lambda v: v in HEAD_INITS, f"one of {', '.join(HEAD_INITS)}"),
+    ("eval.episodes", lambda v: v >= 1, ">= 1"),
+    ("eval.generalization_episodes", lambda v: v >= 0, ">= 0"),
+    ("algo.batch_episodes", lambda v: v >= 1, ">= 1"),
+)
+#: the keys of LLIRL's environment-model context model (checked when it is composed)
+ENV_MODEL_RANGES: tuple[tuple[str, Callable, str], ...] = (
+    ("method.variant", lambda v: v in LLIRL_VARIANTS, f"one of {', '.join(LLIRL_VARIANTS)}"),
+    ("method.target", lambda v: v is None or v in LLIRL_TARGETS,
+     f"one of {', '.join(LLIRL_TARGETS)} (or null)"),
+    *((f"method.{k}", lambda v: v > 0, "> 0") for k in ("sigma", "concentration", "model_lr")),
+    *((f"method.{k}", lambda v: v >= 1, ">= 1")
+      for k in ("window", "window_stride", "model_hidden", "model_batch")),
+)
+_ABSENT = object()
+
+
+def _check_ranges(cfg, ranges) -> None:
+    for key, ok, allowed in ranges:
+        v = OmegaConf.select(cfg, key, default=_ABSENT)
+        if v is not _ABSENT and not ok(v):
+            _bad("head_init" if key == "head_init.name" else key, allowed,
+                 list(v) if isinstance(v, ListConfig) else v)
+
+
+def _check_numbers(cfg) -> None:
     experiment = {k: cfg[k] for k in cfg if k != "hydra"}  # Hydra's own node is not ours
     for key, value in _numeric_leaves(experiment):  # NaN, inf would run to "finished" nonsense
         if not math.isfinite(value):
-            bad(key, "a finite number", value)
+            _bad(key, "a finite number", value)
     for key in ("seed", "tasks.seed"):
         v = OmegaConf.select(cfg, key)
         if not 0 <= v <= SEED_MAX:
-            bad(key, f"an integer in [0, {SEED_MAX}]", v)
-    a = cfg.algo
-    if not 0 < a.gamma <= 1:
-        bad("algo.gamma", "in (0, 1]", a.gamma)
-    if a.hidden < 1:
-        bad("algo.hidden", ">= 1", a.hidden)
-    if a.lr <= 0:
-        bad("algo.lr", "> 0", a.lr)
-    if a.max_grad_norm < 0:
-        bad("algo.max_grad_norm", ">= 0 (0 = no clipping)", a.max_grad_norm)
-    if "epochs" in a and a.epochs < 1:
-        bad("algo.epochs", ">= 1", a.epochs)
-    if "clip" in a and a.clip <= 0:
-        bad("algo.clip", "> 0", a.clip)
-    if "gae_lambda" in a and not 0 <= a.gae_lambda <= 1:
-        bad("algo.gae_lambda", "in [0, 1]", a.gae_lambda)
-    if t.min_center_distance < 0:
-        bad("tasks.min_center_distance", ">= 0", t.min_center_distance)
-    if not t.cluster_sizes or min(t.cluster_sizes) < 1:
-        bad("tasks.cluster_sizes", "a non-empty list of integers >= 1", list(t.cluster_sizes))
-    if c.alpha < 0:
-        bad("context.alpha", ">= 0", c.alpha)
-    if c.sigma <= 0:
-        bad("context.sigma", "> 0", c.sigma)
-    if c.feature_episodes < 1:
-        bad("context.feature_episodes", ">= 1", c.feature_episodes)
-    if "kd_lambda" in m and not 0 <= m.kd_lambda <= 1:
-        bad("method.kd_lambda", "in [0, 1]", m.kd_lambda)
-    if "num_contexts" in m and m.num_contexts != "auto" and not (
-            isinstance(m.num_contexts, int) and not isinstance(m.num_contexts, bool)
-            and m.num_contexts >= 1):
-        bad("method.num_contexts", "auto or an integer >= 1", m.num_contexts)
+            _bad(key, f"an integer in [0, {SEED_MAX}]", v)
+
+
+def _check_names(cfg) -> None:
+    """Names the registry knows: sinks, the env family, the method's composition."""
     sinks = list(cfg.tracking.sinks)
     if "mcap" not in sinks or any(s not in SINKS for s in sinks) or len(set(sinks)) < len(sinks):
-        bad("tracking.sinks", f"a list of {', '.join(SINKS)} without repeats, mcap included "
-            "(the canonical record)", sinks)
+        _bad("tracking.sinks", f"a list of {', '.join(SINKS)} without repeats, mcap included "
+             "(the canonical record)", sinks)
     if cfg.env.family not in ENV_FAMILIES:
-        bad("env.family", f"one of {', '.join(ENV_FAMILIES)}", cfg.env.family)
+        _bad("env.family", f"one of {', '.join(ENV_FAMILIES)}", cfg.env.family)
+    m = cfg.method
     problem = composition_problem(m)
     if problem:
         raise ConfigError(problem)
-    if m.ewc_trigger not in ("period", "shift"):
-        bad("method.ewc_trigger", "one of period, shift", m.ewc_trigger)
     if m.ewc_trigger == "shift" and "ewc" in m.guards and m.context_model != "reward_shift":
-        bad("method.ewc_trigger", "period unless method.context_model=reward_shift (only it "
-            "detects shifts)", m.ewc_trigger)
+        _bad("method.ewc_trigger", "period unless method.context_model=reward_shift (only it "
+             "detects shifts)", m.ewc_trigger)
     needs = {"reward_shift": "long_window", "env_models": "variant", "kmeans": "num_contexts"}
     if m.context_model in needs and needs[m.context_model] not in m:
         raise ConfigError(f"method.context_model={m.context_model} needs its keys (e.g. "
                           f"method.{needs[m.context_model]}): start from the method that uses "
                           "it (method=crlunsup_ewc, llirl or cdkd) and rename it")
     if m.context_model == "env_models":
-        if m.variant not in LLIRL_VARIANTS:
-            bad("method.variant", f"one of {', '.join(LLIRL_VARIANTS)}", m.variant)
-        if m.target is not None and m.target not in LLIRL_TARGETS:
-            bad("method.target", f"one of {', '.join(LLIRL_TARGETS)} (or null)", m.target)
-        for key in ("sigma", "concentration", "model_lr"):
-            if m[key] <= 0:
-                bad(f"method.{key}", "> 0", m[key])
-        for key in ("window", "window_stride", "model_hidden", "model_batch"):
-            if m[key] < 1:
-                bad(f"method.{key}", ">= 1", m[key])
-    if "distill_states" in m and m.distill_states < 0:
-        bad("method.distill_states", ">= 0 (0 = all states)", m.distill_states)
-    if p.iterations_per_task < 1:
-        bad("protocol.iterations_per_task", ">= 1", p.iterations_per_task)
+        _check_ranges(cfg, ENV_MODEL_RANGES)
+
+
+def _check_sizes(cfg) -> None:
+    p, t = cfg.protocol, cfg.tasks
     if p.eval_every < 1 or p.iterations_per_task % p.eval_every:
-        bad("protocol.eval_every", f"a divisor of protocol.iterations_per_task "
-            f"({p.iterations_per_task})", p.eval_every)
+        _bad("protocol.eval_every", f"a divisor of protocol.iterations_per_task "
+             f"({p.iterations_per_task})", p.eval_every)
     total = sum(t.cluster_sizes)
     if not 1 <= t.num_tasks <= total:
-        bad("tasks.num_tasks", f"in [1, {total}] (the sum of tasks.cluster_sizes)", t.num_tasks)
-    if t.cluster_std < 0:
-        bad("tasks.cluster_std", ">= 0", t.cluster_std)
-    if t.num_unseen < 0:
-        bad("tasks.num_unseen", ">= 0", t.num_unseen)
-    if cfg.head_init.name not in HEAD_INITS:
-        bad("head_init", f"one of {', '.join(HEAD_INITS)}", cfg.head_init.name)
-    if cfg.eval.episodes < 1:
-        bad("eval.episodes", ">= 1", cfg.eval.episodes)
-    if cfg.eval.generalization_episodes < 0:
-        bad("eval.generalization_episodes", ">= 0", cfg.eval.generalization_episodes)
-    if cfg.algo.batch_episodes < 1:
-        bad("algo.batch_episodes", ">= 1", cfg.algo.batch_episodes)
+        _bad("tasks.num_tasks", f"in [1, {total}] (the sum of tasks.cluster_sizes)",
+             t.num_tasks)
+
+
+def validate(cfg) -> None:
+    """Raise ConfigError naming the key and the allowed values for the first bad value."""
+    _check_numbers(cfg)
+    _check_ranges(cfg, RANGES)
+    _check_names(cfg)
+    _check_sizes(cfg)
 
 
 def check_writable(directory: str | os.PathLike) -> None:

@@ -155,6 +155,28 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict:
 LOCK_WAIT_REQUEUED_S = 120.0
 
 
+def start_or_restore(cfg, out_dir: Path, setup: RunSetup, resume: bool):
+    """(run state, method, resumed): a fresh start, or the checkpoint's state taken back.
+
+    The method is built from the config on a resume too, then takes its saved state back: a
+    checkpoint holds plain data only (dacorl.state), never objects."""
+    try:
+        ckpt = load_checkpoint(out_dir) if resume else None
+    except CheckpointError as e:
+        raise RunDirInUse(str(e)) from None
+    if ckpt is None:
+        start_afresh(out_dir, cfg)
+        torch.manual_seed(cfg.seed)
+        st = RunState.fresh(cfg.seed, setup.tasks.num_tasks)
+    method = build_method(cfg, setup)
+    if ckpt is not None:
+        st = RunState.from_plain(ckpt["run"])
+        method.load_state_dict(ckpt["method"])
+        st.part += 1
+        torch.set_rng_state(ckpt["torch_rng"])  # after the build, which draws from it
+    return st, method, ckpt is not None
+
+
 def _stopped_before_training(stop: SignalCallback) -> None:
     reason = stop.stop_reason()
     if reason:
@@ -170,30 +192,15 @@ def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
     if done is not None:
         return done
     setup = build_setup(cfg)
-    try:
-        ckpt = load_checkpoint(out_dir) if resume else None
-    except CheckpointError as e:
-        raise RunDirInUse(str(e)) from None
-    if ckpt is None:
-        start_afresh(out_dir, cfg)
-        torch.manual_seed(cfg.seed)
-        st = RunState.fresh(cfg.seed, setup.tasks.num_tasks)
-    # The method is built from the config on a resume too, then takes its saved state back:
-    # a checkpoint holds plain data only (dacorl.state), never objects.
-    method = build_method(cfg, setup)
-    if ckpt is not None:
-        st = RunState.from_plain(ckpt["run"])
-        method.load_state_dict(ckpt["method"])
-        st.part += 1
-        torch.set_rng_state(ckpt["torch_rng"])  # after the build, which draws from it
+    st, method, resumed = start_or_restore(cfg, out_dir, setup, resume)
     _stopped_before_training(stop)
 
     def elapsed() -> float:
         return st.elapsed_s + time.perf_counter() - t_start
 
     # The tracker first, so the run's first log lines reach every sink.
-    tracker = open_tracker(cfg, out_dir, setup, st, resumed=ckpt is not None)
-    log_start(cfg, setup, st, resumed=ckpt is not None)
+    tracker = open_tracker(cfg, out_dir, setup, st, resumed=resumed)
+    log_start(cfg, setup, st, resumed=resumed)
     ipt = cfg.protocol.iterations_per_task
     progress = ProgressCallback(setup.tasks.num_tasks * ipt, st.global_iteration(ipt),
                                 bool(cfg.progress))

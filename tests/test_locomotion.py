@@ -2,19 +2,22 @@ import json
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.utils.env_checker import check_env
 from hydra import compose, initialize_config_dir
 
 import dacorl  # noqa: F401  (registers the gym envs)
 from dacorl.config import register_configs
 from dacorl.envs import make_family
 from dacorl.envs.base import AugmentedBatch
-from dacorl.envs.locomotion import ASSETS, LocomotionDynamics, LocomotionFamily
+from dacorl.envs.locomotion import ASSETS, LocomotionDynamics, LocomotionEnv, LocomotionFamily
 
 ROOT = Path(__file__).resolve().parent.parent
 ENVS = ("hopper", "halfcheetah", "ant")
@@ -269,6 +272,65 @@ def test_gym_env_via_make(name):
     if name == "halfcheetah":  # never terminates: the registration's 100-step truncation
         assert steps == 100 and truncated and not terminated
     env.close()
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_gym_env_follows_gymnasium_mujoco_conventions(name):
+    """model, data, frame_skip, dt and the render metadata as gymnasium's v5 env of the robot."""
+    env = gym.make(OUR_IDS[name], target_velocity=0.1)
+    u, ref = env.unwrapped, gym.make(GYM_V5[name]).unwrapped
+    assert isinstance(u, MujocoEnv)
+    assert isinstance(u.model, mujoco.MjModel) and isinstance(u.data, mujoco.MjData)
+    assert u.model is u.family.model and u.data is u._dyn.datas[0]  # what the dynamics steps
+    assert (u.model.nq, u.model.nv, u.model.nu) == (ref.model.nq, ref.model.nv, ref.model.nu)
+    assert u.frame_skip == ref.frame_skip == {"hopper": 4, "halfcheetah": 5, "ant": 5}[name]
+    assert u.dt == ref.dt == u._dyn.dt == u.model.opt.timestep * u.frame_skip
+    assert u.metadata == ref.metadata  # render modes and render_fps
+    assert u.metadata["render_fps"] == round(1 / u.dt) == {"hopper": 125, "halfcheetah": 20,
+                                                           "ant": 20}[name]
+    assert LocomotionEnv.metadata["render_modes"] == ref.metadata["render_modes"]  # make reads it
+    assert u.render_mode is None
+    env.reset(seed=0)
+    assert u.data.time == 0
+    env.step(np.zeros(env.action_space.shape))
+    assert u.data.time == pytest.approx(u.dt)  # env.data is the simulation that ran
+    assert np.array_equal(u.state_vector(), np.concatenate([u.data.qpos, u.data.qvel]))
+
+
+@pytest.mark.parametrize("name", ENVS)
+@pytest.mark.filterwarnings("ignore:.*A Box observation space m")  # unbounded, as gymnasium's
+def test_gym_env_passes_gymnasium_env_checker(name):
+    env = gym.make(OUR_IDS[name], target_velocity=0.1)
+    # the render check makes a "human" env too, which needs a display (as for gymnasium's
+    # own envs); tests/test_render.py renders the off-screen modes
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_gym_make_with_rgb_array_does_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(OUR_IDS["ant"], target_velocity=0.1, render_mode="rgb_array")
+    assert env.render_mode == "rgb_array" and env.unwrapped.render_mode == "rgb_array"
+
+
+def test_gym_env_set_state_then_step_measures_from_the_state_set():
+    """set_state (gymnasium's) also moves the dynamics' copy of the state: the next step's
+    velocity is measured from the new position, as for gymnasium's own env."""
+    ours = gym.make("dacorl/HopperVel-v0", target_velocity=0.5).unwrapped
+    ref = gym.make("Hopper-v5").unwrapped
+    ours.reset(seed=2)
+    ref.reset(seed=2)
+    qpos, qvel = ours.data.qpos.copy(), ours.data.qvel.copy()
+    qpos[0] += 3.0  # 3 m ahead: 375 m/s if the step measured from the old position
+    qvel[1] = 0.3
+    ours.set_state(qpos, qvel)
+    ref.set_state(qpos, qvel)
+    act = np.array([0.3, -0.2, 0.1])
+    o, r, *_, info = ours.step(act)
+    o_ref, *_, info_ref = ref.step(act)
+    assert np.array_equal(o, o_ref) and info["x_velocity"] == pytest.approx(
+        info_ref["x_velocity"], abs=1e-9)
+    assert r == pytest.approx(1 - 4 * abs(info_ref["x_velocity"] - 0.5), abs=1e-9)
 
 
 def test_gym_env_target_velocity_changes_the_reward_not_the_dynamics():

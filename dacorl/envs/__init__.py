@@ -54,5 +54,5 @@ def register_gym_envs() -> None:
                          ("dacorl/HalfCheetahVel-v0", "halfcheetah"),
                          ("dacorl/AntVel-v0", "ant")):
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="dacorl.envs.locomotion:LocomotionEnv",
+            gym.register(env_id, entry_point="dacorl.envs.locomotion_gym:LocomotionEnv",
                          kwargs={"env_name": name}, max_episode_steps=100)

@@ -26,6 +26,14 @@ MuJoCo's default log handler appends every warning to ``MUJOCO_LOG.TXT`` in the 
 directory (HalfCheetah's XML triggers a ``settotalmass`` deprecation warning at compile time,
 an unstable simulation one at run time). Loading a model here switches MuJoCo's file log off
 for the process (console printing stays on), so a run writes nothing outside its directory.
+
+The gymnasium envs follow gymnasium's MuJoCo conventions (:class:`LocomotionEnv` is a
+``gymnasium.envs.mujoco.MujocoEnv``): ``model``, ``data``, ``frame_skip``, ``dt``, ``set_state``,
+``render_mode`` in ``metadata["render_modes"]``, ``metadata["render_fps"] = round(1 / dt)`` and
+gymnasium's renderer with its v5 cameras. Off-screen rendering needs an OpenGL backend chosen by
+``MUJOCO_GL``; on a machine without a display and without ``MUJOCO_GL`` set, ``egl`` is chosen
+(docs/mujoco.md). :func:`record_episode` returns the frames of one episode (a video's frames).
+No training path renders or imports the renderer.
 """
 
 from __future__ import annotations
@@ -228,42 +236,12 @@ class LocomotionFamily(TaskFamily):
         return LocomotionDynamics(self.name, self.model, params, rng)
 
 
-class LocomotionEnv(gym.Env):
-    """Single-task locomotion for users: raw observations, reward and termination as above.
+def __getattr__(name: str):
+    # the gymnasium env and the renderer live in dacorl.envs.locomotion_gym, imported only
+    # when asked for: no training path loads them
+    if name in ("LocomotionEnv", "choose_headless_gl", "record_episode", "DEFAULT_CAMERAS",
+                "RENDER_MODES"):
+        from dacorl.envs import locomotion_gym
 
-    ``gymnasium.make("dacorl/HopperVel-v0", target_velocity=0.5)`` (also ``HalfCheetahVel``,
-    ``AntVel``); the registration adds the 100-step truncation.
-    """
-
-    metadata = {"render_modes": []}
-
-    def __init__(self, env_name: str = "hopper", target_velocity: float = 0.0):
-        self.family = LocomotionFamily(env_name)
-        v_max = self.family.spec.v_max
-        if not 0.0 <= target_velocity <= v_max:
-            raise ValueError(f"target_velocity for {env_name} must be in [0, {v_max}] "
-                             f"(got {target_velocity})")
-        self.target_velocity = float(target_velocity)
-        self._dyn = LocomotionDynamics(env_name, self.family.model,
-                                       np.array([[self.target_velocity]]),
-                                       np.random.default_rng())
-        d = self.family.raw_obs_dim
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (d,), np.float64)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.family.act_dim,), np.float32)
-        self._active = np.ones(1, dtype=bool)
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self._dyn.datas[0]
-
-    def reset(self, *, seed: int | None = None,
-              options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self._dyn.rng = self.np_random  # gymnasium's seeding drives the reset noise
-        return self._dyn.reset()[0], {}
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        obs, reward, terminated = self._dyn.step(
-            np.asarray(action, dtype=np.float64).reshape(1, -1), self._active)
-        info = {"x_velocity": float(self._dyn.v_x[0])}
-        return obs[0], float(reward[0]), bool(terminated[0]), False, info
+        return getattr(locomotion_gym, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
