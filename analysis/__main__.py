@@ -60,8 +60,8 @@ def load_runs_empty():
 
 
 def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
-    """Partial runs, duplicates, and the sweep commands that fill what is missing (also
-    written to <out>/missing.txt)."""
+    """Partial runs, duplicates, runs left out, and the sweep commands that fill what is
+    missing (also written to <out>/missing.txt)."""
     lines = []
     if rs is not None and rs.duplicates:
         lines.append(f"{len(rs.duplicates)} run(s) repeat the config of another and were "
@@ -71,6 +71,9 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
         lines.append(f"{len(rs.unreadable)} run directory(ies) hold no config yet (just "
                      "started) and were skipped:")
         lines += [f"  {p}" for p in rs.unreadable]
+    if rs is not None and rs.broken:
+        lines.append(f"{len(rs.broken)} run directory(ies) cannot be read and were left out:")
+        lines += [f"  {p}: {why}" for p, why in rs.broken]
     if not ctx.runs.empty and ctx.runs["partial"].any():
         p = ctx.runs[ctx.runs["partial"]]
         lines.append(f"{len(p)} partial run(s), used up to what they hold (flagged with †):")
@@ -87,10 +90,9 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
     print("\n".join(lines))
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
-    if argv is None:
-        argv = sys.argv[1:]
+def _other_command(argv: list[str]) -> int | None:
+    """``report``, ``lambdas`` and ``status``, which take their own arguments; None for the
+    others."""
     if argv[:1] == ["report"]:  # python -m analysis report [--check]
         from analysis.report import main as report_main
 
@@ -115,6 +117,11 @@ def main(argv: list[str] | None = None) -> int:
             ap_s.add_argument("sweep_dir")
             ap_s.parse_args(argv[1:])
         return status_main(argv[1])
+    return None
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
     ap.add_argument("command", choices=("tables", "figures", "alphas", "sigmas", "export"),
                     help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
                          "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
@@ -135,89 +142,114 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-cache", action="store_true", help="parse everything afresh")
     ap.add_argument("--include-partial", action="store_true", help="export: also runs that "
                     "have not finished (flagged in the tables)")
-    args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    out = Path(args.out or DEFAULT_OUT[args.command])
-    out.mkdir(parents=True, exist_ok=True)
+    return ap
 
-    if args.command == "alphas":
-        # per K_T: among the alphas of the log grid giving it on the most learning seeds, the
-        # one nearest the log-middle of seed 0's range (analysis.detection.choose_alpha)
-        _, ctx = _context(args, out, need_runs=False)
-        for env in NAVIGATION:
-            iv = ctx.intervals.get(env, {})
-            alphas = [choose_alpha(iv, k) for k in K_VALUES]
-            for k, a in zip(K_VALUES, alphas, strict=True):
-                if a is None:
-                    print(f"  {env} K_T={k}: no alpha on the grid gives it on any seed")
-                    continue
-                hits = [s for s, v in sorted(iv.items(), key=lambda x: int(x[0]))
-                        if str(k) in v and v[str(k)][0] <= a <= v[str(k)][1]]
-                r0 = iv.get("0", {}).get(str(k))
-                r0 = "-" if r0 is None else f"[{r0[0]:g}, {r0[1]:g}]"
-                print(f"  {env} K_T={k}: alpha {a:g} (K_T={k} on seeds {','.join(hits)}; "
-                      f"seed 0 range {r0})")
-            ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
-            vals = ",".join(f"{a:g}" for a in alphas if a is not None)
-            print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
-        return 0
 
-    if args.command == "sigmas":
-        from analysis.detection import compose_env_defaults
-        from analysis.select import blind_selection, blind_selection_markdown
+def _alphas(args, out: Path) -> int:
+    """Per K_T: among the alphas of the log grid giving it on the most learning seeds, the
+    one nearest the log-middle of seed 0's range (analysis.detection.choose_alpha)."""
+    _, ctx = _context(args, out, need_runs=False)
+    for env in NAVIGATION:
+        iv = ctx.intervals.get(env, {})
+        alphas = [choose_alpha(iv, k) for k in K_VALUES]
+        for k, a in zip(K_VALUES, alphas, strict=True):
+            if a is None:
+                print(f"  {env} K_T={k}: no alpha on the grid gives it on any seed")
+                continue
+            hits = [s for s, v in sorted(iv.items(), key=lambda x: int(x[0]))
+                    if str(k) in v and v[str(k)][0] <= a <= v[str(k)][1]]
+            r0 = iv.get("0", {}).get(str(k))
+            r0 = "-" if r0 is None else f"[{r0[0]:g}, {r0[1]:g}]"
+            print(f"  {env} K_T={k}: alpha {a:g} (K_T={k} on seeds {','.join(hits)}; "
+                  f"seed 0 range {r0})")
+        ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
+        vals = ",".join(f"{a:g}" for a in alphas if a is not None)
+        print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
+    return 0
 
-        cache = None if args.no_cache else Path(args.cache or out / ".cache")
-        rows = blind_selection(compose_env_defaults(list(ENVS)), cache_dir=cache)
-        (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
-        md = "# Choosing context.sigma and context.alpha blind\n\n" + \
-            blind_selection_markdown(rows)
-        (out / "sigma_selection.md").write_text(md)
-        print(md)
-        print(f"({time.perf_counter() - t0:.0f} s)")
-        return 0
 
-    if args.command == "export":
-        runs = Path(args.runs or DEFAULT_RUNS)
-        if not runs.exists() or is_results_dir(runs):
-            ap.error(f"--runs: {runs} is not a tree of run directories")
-        cache = None if args.no_cache else Path(args.cache or runs / ".cache")
-        rs = load_runs(runs, cache_dir=cache, exclude=[out])
-        ex = export(rs, out, include_partial=args.include_partial)
-        for path, why in ex.refused:  # one line each: never published, never silently
-            print(f"refused: {runs / path}: {why}", file=sys.stderr)
-        print(f"{ex.added} run(s) from {runs} exported to {out}"
-              + (f", {ex.kept} already there kept" if ex.kept else "")
-              + (f"; {ex.partial} partial run(s) left out (--include-partial keeps them)"
-                 if ex.partial else "")
-              + (f"; {len(ex.refused)} refused (not from a clean commit on main)"
-                 if ex.refused else "")
-              + (f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, "
-                 "skipped" if rs.unreadable else ""))
-        return 0
+def _sigmas(args, out: Path, t0: float) -> int:
+    from analysis.detection import compose_env_defaults
+    from analysis.select import blind_selection, blind_selection_markdown
+
+    cache = None if args.no_cache else Path(args.cache or out / ".cache")
+    rows = blind_selection(compose_env_defaults(list(ENVS)), cache_dir=cache)
+    (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
+    md = "# Choosing context.sigma and context.alpha blind\n\n" + \
+        blind_selection_markdown(rows)
+    (out / "sigma_selection.md").write_text(md)
+    print(md)
+    print(f"({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+def _export(args, out: Path, ap: argparse.ArgumentParser) -> int:
+    runs = Path(args.runs or DEFAULT_RUNS)
+    if not runs.exists() or is_results_dir(runs):
+        ap.error(f"--runs: {runs} is not a tree of run directories")
+    cache = None if args.no_cache else Path(args.cache or runs / ".cache")
+    rs = load_runs(runs, cache_dir=cache, exclude=[out])
+    ex = export(rs, out, include_partial=args.include_partial)
+    for path, why in ex.refused:  # one line each: never published, never silently
+        print(f"refused: {runs / path}: {why}", file=sys.stderr)
+    for path, why in rs.broken:
+        print(f"skipped: {runs / path}: {why}", file=sys.stderr)
+    print(f"{ex.added} run(s) from {runs} exported to {out}"
+          + (f", {ex.kept} already there kept" if ex.kept else "")
+          + (f"; {ex.partial} partial run(s) left out (--include-partial keeps them)"
+             if ex.partial else "")
+          + (f"; {len(ex.refused)} refused (not from a clean commit on main)"
+             if ex.refused else "")
+          + (f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, "
+             "skipped" if rs.unreadable else "")
+          + (f"; {len(rs.broken)} run(s) that cannot be read skipped" if rs.broken else ""))
+    return 0
+
+
+def _tables_or_figures(args, out: Path, t0: float) -> int:
+    from analysis.tables import partial_commands
 
     rs, ctx = _context(args, out)
     if args.command == "tables":
-        from analysis.tables import partial_commands, write_tables
+        from analysis.tables import write_tables
 
         written = write_tables(ctx, out)
         if rs is not None:
             (out / "runs.csv").write_text(rs.runs.to_csv(index=False, float_format="%.6g"))
-        extra = partial_commands(ctx)
     else:
         from analysis.figures import write_figures
-        from analysis.tables import partial_commands
 
         if rs is None:
             from analysis.load import RunSet
 
             rs = RunSet(Path(args.runs_used), [], [], ctx.runs)
         written = write_figures(ctx, rs, out)
-        extra = partial_commands(ctx)
+    extra = partial_commands(ctx)
     n = 0 if rs is None else len(rs.runs)
     print(f"{len(written)} files in {out} from {n} run(s) under {args.runs_used} "
           f"({time.perf_counter() - t0:.1f} s)")
     _report(rs, ctx, out, extra)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[1:]
+    done = _other_command(argv)
+    if done is not None:
+        return done
+    ap = _parser()
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out or DEFAULT_OUT[args.command])
+    out.mkdir(parents=True, exist_ok=True)
+    if args.command == "alphas":
+        return _alphas(args, out)
+    if args.command == "sigmas":
+        return _sigmas(args, out, t0)
+    if args.command == "export":
+        return _export(args, out, ap)
+    return _tables_or_figures(args, out, t0)
 
 
 if __name__ == "__main__":

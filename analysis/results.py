@@ -121,6 +121,90 @@ class Exported:
     refused: list[tuple[str, str]]  # (path, reason): finished runs that may not be published
 
 
+def _git_columns(runs: pd.DataFrame, summaries: dict) -> pd.DataFrame:
+    """``runs`` with the commit and dirty flag its summaries record."""
+    git = [(summaries.get(p) or {}).get("git") or {} for p in runs["path"]]
+    return runs.assign(commit=[g.get("commit") for g in git],
+                       dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower()
+                              for g in git])
+
+
+def _publishable(rs: RunSet, include_partial: bool, commits_on_main):
+    """(runs to write, partial runs left out, summaries by path, refused (path, reason))."""
+    runs = rs.runs if include_partial or rs.runs.empty else rs.runs[~rs.runs["partial"]]
+    partial = len(rs.runs) - len(runs)
+    summaries = {r.path: r.summary for r in rs.records if r.summary is not None}
+    refused = []
+    if commits_on_main is not False and len(runs):
+        check = commits_on_main or on_main()
+        for path in runs["path"]:
+            why = provenance_problem(summaries.get(path), check) if path in summaries else None
+            if why:
+                refused.append((path, why))
+        runs = runs[~runs["path"].isin({p for p, _ in refused})]
+    return _git_columns(runs, summaries), partial, summaries, refused  # what was checked
+
+
+@dataclass
+class _Tables:
+    """What a results directory holds, before it is written."""
+
+    runs: pd.DataFrame
+    curves: pd.DataFrame
+    train: pd.DataFrame
+    tests: pd.DataFrame
+    duplicates: list[tuple[str, str]]
+    summaries: dict[str, dict]  # compact, by path
+
+
+def _merge_old(out: Path, new: _Tables) -> int:
+    """Add to ``new`` the runs ``out`` already holds that ``new`` does not hold again; how
+    many were kept."""
+    old = load_results(out)
+    keep_old = ~old.runs["path"].isin(set(new.runs["path"]))
+    new.curves = pd.concat([old.curves(), new.curves], ignore_index=True)
+    new.train = pd.concat([old.train(), new.train], ignore_index=True)
+    new.tests = pd.concat([old.test_returns(), new.tests], ignore_index=True)
+    new.duplicates = old.duplicates + new.duplicates
+    stored = {p: s for p, s in load_summaries(out).items()
+              if p in set(old.runs["path"][keep_old])}
+    old_runs = old.runs[keep_old].copy()
+    if "commit" not in old_runs:  # exports before 2026-12-16: provenance from summaries
+        old_runs = _git_columns(old_runs, stored)
+    new.runs = pd.concat([old_runs, new.runs], ignore_index=True)
+    new.summaries = {**stored, **new.summaries}
+    return int(keep_old.sum())
+
+
+def _write(out: Path, t: _Tables, partial: int) -> list[Path]:
+    runs = t.runs.sort_values("path").reset_index(drop=True)
+    keep = set(runs["path"])
+    index = {p: i for i, p in enumerate(runs["path"])}
+    curves = t.curves[t.curves["path"].isin(keep)][_CURVE_COLUMNS]
+    train = t.train[t.train["path"].isin(keep)]
+    train = train.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
+    train = pd.DataFrame({"run": train["path"].map(index), "iteration": train["iteration"],
+                          "train_return": train["train_return"]})[_TRAIN_COLUMNS]
+    tests = t.tests[t.tests["path"].isin(keep)]
+    tests = pd.DataFrame({"run": tests["path"].map(index), "test": tests["test"],
+                          "returns": tests["returns"]}).sort_values(["run", "test"])
+    lines = [json.dumps({"path": p, "summary": t.summaries[p]}, sort_keys=True)
+             for p in sorted(keep) if p in t.summaries]
+    write_atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
+    _write_gz(out / CURVES, curves.to_csv(index=False))
+    _write_gz(out / TRAIN, train.to_csv(index=False))
+    _write_gz(out / TESTS, tests.to_csv(index=False))
+    _write_gz(out / SUMMARIES, "".join(s + "\n" for s in lines))
+    manifest = {"format": FORMAT_VERSION, "runs": len(runs), "commit": _commit(),
+                "protocols": sorted(set(runs["protocol"])) if len(runs) else [],
+                "commits": sorted({c for c in runs["commit"] if isinstance(c, str)}),
+                "left_out_partial": partial,
+                # runs that repeat another's config (counted once): the report lists them
+                "duplicates": sorted({(a, b) for a, b in t.duplicates if b in keep})}
+    write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+    return [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
+
+
 def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
            commits_on_main=None, merge: bool = True) -> Exported:
     """Write the results directory ``out`` from the runs ``rs``, merged into what it holds.
@@ -133,71 +217,13 @@ def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = rs.runs if include_partial or rs.runs.empty else rs.runs[~rs.runs["partial"]]
-    partial = len(rs.runs) - len(runs)
-    summaries = {r.path: r.summary for r in rs.records if r.summary is not None}
-    refused = []
-    if commits_on_main is not False and len(runs):
-        check = commits_on_main or on_main()
-        for path in runs["path"]:
-            why = provenance_problem(summaries.get(path), check) if path in summaries else None
-            if why:
-                refused.append((path, why))
-        runs = runs[~runs["path"].isin({p for p, _ in refused})]
-    git = [(summaries.get(p) or {}).get("git") or {} for p in runs["path"]]
-    runs = runs.assign(commit=[g.get("commit") for g in git],  # what was checked above
-                       dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower()
-                              for g in git])
-    curves = rs.curves()
-    train = rs.train()
-    tests = _test_returns(rs)
-    dups = [(a, b) for a, b in rs.duplicates]
-    stored = {}
-    old = load_results(out) if merge and is_results_dir(out) else None
-    if old is not None:
-        keep_old = ~old.runs["path"].isin(set(runs["path"]))
-        curves = pd.concat([old.curves(), curves], ignore_index=True)
-        train = pd.concat([old.train(), train], ignore_index=True)
-        tests = pd.concat([old.test_returns(), tests], ignore_index=True)
-        dups = old.duplicates + dups
-        stored = {p: s for p, s in load_summaries(out).items()
-                  if p in set(old.runs["path"][keep_old])}
-        old_runs = old.runs[keep_old].copy()
-        if "commit" not in old_runs:  # exports before 2026-12-16: provenance from summaries
-            old_git = [(stored.get(p) or {}).get("git") or {} for p in old_runs["path"]]
-            old_runs["commit"] = [g.get("commit") for g in old_git]
-            old_runs["dirty"] = [None if g.get("dirty") is None else str(g["dirty"]).lower()
-                                 for g in old_git]
-        runs = pd.concat([old_runs, runs], ignore_index=True)
-    runs = runs.sort_values("path").reset_index(drop=True)
-    keep = set(runs["path"])
-    index = {p: i for i, p in enumerate(runs["path"])}
-    curves = curves[curves["path"].isin(keep)][_CURVE_COLUMNS]
-    train = train[train["path"].isin(keep)]
-    train = train.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
-    train = pd.DataFrame({"run": train["path"].map(index), "iteration": train["iteration"],
-                          "train_return": train["train_return"]})[_TRAIN_COLUMNS]
-    tests = tests[tests["path"].isin(keep)]
-    tests = pd.DataFrame({"run": tests["path"].map(index), "test": tests["test"],
-                          "returns": tests["returns"]}).sort_values(["run", "test"])
-    compact = {**stored, **{p: _compact(s) for p, s in summaries.items()}}
-    lines = [json.dumps({"path": p, "summary": compact[p]}, sort_keys=True)
-             for p in sorted(keep) if p in compact]
-    write_atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
-    _write_gz(out / CURVES, curves.to_csv(index=False))
-    _write_gz(out / TRAIN, train.to_csv(index=False))
-    _write_gz(out / TESTS, tests.to_csv(index=False))
-    _write_gz(out / SUMMARIES, "".join(s + "\n" for s in lines))
-    manifest = {"format": FORMAT_VERSION, "runs": len(runs), "commit": _commit(),
-                "protocols": sorted(set(runs["protocol"])) if len(runs) else [],
-                "commits": sorted({c for c in runs["commit"] if isinstance(c, str)}),
-                "left_out_partial": partial,
-                # runs that repeat another's config (counted once): the report lists them
-                "duplicates": sorted({(a, b) for a, b in dups if b in keep})}
-    write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
-    files = [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
-    added = len(runs) - (0 if old is None else int(keep_old.sum()))
-    return Exported(files, added, 0 if old is None else int(keep_old.sum()), partial, refused)
+    runs, partial, summaries, refused = _publishable(rs, include_partial, commits_on_main)
+    t = _Tables(runs, rs.curves(), rs.train(), _test_returns(rs),
+                [(a, b) for a, b in rs.duplicates],
+                {p: _compact(s) for p, s in summaries.items()})
+    kept = _merge_old(out, t) if merge and is_results_dir(out) else 0
+    files = _write(out, t, partial)
+    return Exported(files, len(t.runs) - kept, kept, partial, refused)
 
 
 def _test_returns(rs: RunSet) -> pd.DataFrame:

@@ -1,172 +1,35 @@
-"""Which runs feed which table or figure, the sweep commands that fill missing cells, and the
-blind choice of ``context.sigma`` and ``context.alpha`` (docs/hyperparameters.md)."""
+"""The blind choice of ``context.sigma`` and ``context.alpha`` (docs/hyperparameters.md):
+the detector setting whose partition of the selection sequence's features is most probable
+under the detector's own CRP mixture, and its check on other task sequences
+(``python -m analysis sigmas``).
+
+Which runs feed which table or figure, and the sweep commands that fill missing cells, are
+:mod:`analysis.inputs` (:class:`Context`, :func:`rerun_command`); the CRP detector vectorised
+over alphas is :mod:`analysis.detector`. Both stay importable from here.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-import pandas as pd
 
-from analysis.style import (
-    ALL_METHODS,
-    DEFAULT_HEAD_INIT,
-    ENVS,
-    FIG7_EXPERIMENT,
-    HEAD_INITS,
-    MAIN_EXPERIMENT,
-    PROTOCOL_RANK,
-    TABLE3_EXPERIMENT,
-)
+from analysis.detector import _detect, detector_assignments
+from analysis.inputs import _ORDER, Context, _env_order, _fmt, _order, rerun_command
+from analysis.sigma_report import blind_selection_markdown
 
-
-@dataclass
-class Context:
-    """Everything the tables and figures are built from."""
-
-    runs: pd.DataFrame  # RunSet.runs
-    defaults: dict[str, dict]  # env -> composed default config (context, tasks, env)
-    intervals: dict[str, dict]  # env -> seed -> K -> [lo, hi] (Table VII)
-    protocol: str | None = None  # forced protocol (else the best one present per table)
-    missing: dict[str, set] = field(default_factory=dict)  # command key -> values
-
-    def default_alpha(self, env: str) -> float | None:
-        d = self.defaults.get(env)
-        return None if d is None else float(d["context"]["alpha"])
-
-    def default_tasks_seed(self, env: str) -> int | None:
-        d = self.defaults.get(env)
-        return None if d is None else int(d["tasks"]["seed"])
-
-    # -- run selection ---------------------------------------------------------------------
-    def _base(self, envs: Iterable[str]) -> pd.DataFrame:
-        r = self.runs
-        if r.empty:
-            return r
-        r = r[r["env"].isin(list(envs))]
-        keep = []
-        for _, row in r.iterrows():
-            ts = self.default_tasks_seed(row["env"])
-            keep.append(ts is None or row["tasks_seed"] == ts)
-        return r[keep] if len(r) else r
-
-    def pick_protocol(self, r: pd.DataFrame) -> str:
-        """The forced protocol, else the most faithful one that has any of the runs ``r``
-        (all candidates of a group of tables, so the tables of one group agree)."""
-        if self.protocol:
-            return self.protocol
-        present = set(r["protocol"]) if not r.empty else set()
-        for p in PROTOCOL_RANK:
-            if p in present:
-                return p
-        return sorted(present)[0] if present else PROTOCOL_RANK[0]
-
-    def main_runs(self, envs: Iterable[str]) -> tuple[pd.DataFrame, str]:
-        """The main comparison (Tables I, II, IV-VI, VIII; Figs. 3-6): every method with the
-        default head init; DaCoRL at the env's default alpha (other alphas are Table III's)."""
-        r = self._base(ENVS)  # the protocol is chosen over navigation and MuJoCo together
-        if not r.empty:
-            r = r[r["head_init"] == DEFAULT_HEAD_INIT]
-            alpha_ok = [row["method"] != "dacorl" or self.default_alpha(row["env"]) is None
-                        or math.isclose(row["alpha"], self.default_alpha(row["env"]))
-                        for _, row in r.iterrows()]
-            r = r[alpha_ok] if len(r) else r
-        p = self.pick_protocol(r)
-        if r.empty:
-            return r, p
-        return r[(r["protocol"] == p) & r["env"].isin(list(envs))], p
-
-    def contexts_runs(self, envs: Iterable[str]) -> tuple[pd.DataFrame, str]:
-        """Table III / Fig. 9: DaCoRL with the default head init at any alpha, grouped by K_T."""
-        r = self._base(envs)
-        if not r.empty:
-            r = r[(r["method"] == "dacorl") & (r["head_init"] == DEFAULT_HEAD_INIT)]
-            # alphas that form the same contexts run the same computation (alpha acts only
-            # through the assignments): such runs are one experiment and count once, the
-            # lowest alpha's kept. Identical results to the last bit identify them.
-            same = ["env", "seed", "protocol", "tasks_seed", "num_tasks", "num_contexts",
-                    "R_bar_ave", "forgetting", "ari"]
-            same = [c for c in same if c in r.columns]
-            r = r.sort_values(["alpha", "path"]).drop_duplicates(same).sort_index()
-        p = self.pick_protocol(r)
-        return (r[r["protocol"] == p] if not r.empty else r), p
-
-    def head_init_runs(self, envs: Iterable[str]) -> tuple[pd.DataFrame, str]:
-        """Fig. 7: DaCoRL at the default alpha, every head init."""
-        r = self._base(envs)
-        if not r.empty:
-            r = r[r["method"] == "dacorl"]
-            alpha_ok = [self.default_alpha(row["env"]) is None
-                        or math.isclose(row["alpha"], self.default_alpha(row["env"]))
-                        for _, row in r.iterrows()]
-            r = r[alpha_ok] if len(r) else r
-        p = self.pick_protocol(r)
-        return (r[r["protocol"] == p] if not r.empty else r), p
-
-    # -- what is missing ---------------------------------------------------------------------
-    def need_main(self, env: str, method: str, protocol: str) -> None:
-        self.missing.setdefault((MAIN_EXPERIMENT[env], protocol, "env", env, "method"),
-                                set()).add(method)
-
-    def need_alpha(self, env: str, alpha: float, protocol: str) -> None:
-        self.missing.setdefault((TABLE3_EXPERIMENT[env], protocol, None, None, "context.alpha"),
-                                set()).add(alpha)
-
-    def need_head_init(self, env: str, head_init: str, protocol: str) -> None:
-        self.missing.setdefault((FIG7_EXPERIMENT, protocol, "env", env, "head_init"),
-                                set()).add(head_init)
-
-    def commands(self) -> list[str]:
-        """One sweep command per (experiment, protocol, fixed key): the runs that fill every
-        missing cell, and no others (the swept key lists only what is missing)."""
-        # fixed values missing the very same swept values share one command (still exact:
-        # the product of the two lists is what is missing)
-        merged: dict[tuple, list] = {}
-        for (exp, protocol, fkey, fval, skey), vals in self.missing.items():
-            swept = ",".join(_fmt(v) for v in sorted(vals, key=_order))
-            merged.setdefault((exp, protocol, fkey, skey, swept), []).append(fval)
-        out = []
-        for (exp, protocol, fkey, skey, swept), fvals in merged.items():
-            parts = ["python launch/train.py -m", f"+experiment={exp}", f"protocol={protocol}"]
-            if fkey is not None:
-                parts.append(f"{fkey}={','.join(sorted(fvals, key=_env_order))}")
-            parts.append(f"{skey}={swept}")
-            out.append(" ".join(parts))
-        return sorted(out)
-
-
-_ORDER = {**{m: i for i, m in enumerate(ALL_METHODS)},
-          **{h: i for i, h in enumerate(HEAD_INITS)}}
-
-
-def _order(v):
-    return (_ORDER.get(v, 99), v) if isinstance(v, str) else (0, v)
-
-
-def _env_order(e: str) -> tuple[int, str]:
-    return (ENVS.index(e) if e in ENVS else 99, e)
-
-
-def _fmt(v) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
-
-
-def rerun_command(row: pd.Series) -> str:
-    """The command that runs a partial run again from scratch (same options, same place when
-    it came from an experiment sweep under <runs>/<experiment>/...)."""
-    exp = row["path"].split("/", 1)[0]
-    known = set(MAIN_EXPERIMENT.values()) | set(TABLE3_EXPERIMENT.values()) | {FIG7_EXPERIMENT}
-    opts = [f"protocol={row['protocol']}", f"env={row['env']}", f"method={row['method']}",
-            f"seed={row['seed']}", f"head_init={row['head_init']}",
-            f"context.alpha={_fmt(float(row['alpha']))}"]
-    if exp in known:
-        return " ".join(["python launch/train.py -m", f"+experiment={exp}", *opts])
-    return " ".join(["python launch/train.py", *opts])
+__all__ = ["ALPHA_GRID", "CHECK_TASKS_SEEDS", "LEARNING_SEEDS", "SELECTION_TASKS_SEED",
+           "SIGMA_GRID", "BlindChoice", "Context", "blind_selection", "blind_selection_markdown",
+           "choose_sigma_alpha", "crp_log_prior", "detection_check", "detector_assignments",
+           "gaussian_log_marginal", "partition_score", "profile_log_marginal", "rerun_command",
+           "select_and_check"]
+#: private helpers importable from here as before the split
+_REEXPORTED = (_ORDER, _detect, _env_order, _fmt, _order)
 
 
 # -- context.sigma and context.alpha, chosen blind --------------------------------------------
@@ -186,68 +49,6 @@ SELECTION_TASKS_SEED = 1
 #: the sequences the choice is checked on (the first is the selection sequence)
 CHECK_TASKS_SEEDS: tuple[int, ...] = (1, 0, 2)
 LEARNING_SEEDS: tuple[int, ...] = (0, 1, 2, 3, 4)
-
-
-def detector_assignments(features: np.ndarray, sigma: float, alphas: Sequence[float],
-                         chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
-    """(z, K): the assignments (A, T) and the number of contexts (A,) that
-    ``CRPContextDetector(alpha, sigma)`` gives over ``features`` (T, d), for every alpha.
-
-    SPEC 2.2, steps 1-5, vectorised over the alphas (``chunk`` at a time); tested to give the
-    detector's very assignments.
-    """
-    x_all = np.asarray(features, dtype=np.float64)
-    a = np.asarray(alphas, dtype=np.float64)
-    if (a < 0).any():
-        raise ValueError("alphas must be >= 0")
-    parts = [_detect(x_all, sigma, a[i:i + chunk]) for i in range(0, len(a), chunk)]
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-
-
-def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    t_max, d = x_all.shape
-    n_a = len(a)
-    with np.errstate(divide="ignore"):  # alpha = 0: log 0 = -inf never opens a context
-        log_a = np.log(a)
-    mu = np.zeros((n_a, t_max, d))
-    m = np.zeros((n_a, t_max))
-    k = np.ones(n_a, dtype=int)
-    z = np.zeros((n_a, t_max), dtype=int)
-    rows = np.arange(n_a)
-    mu[:, 0] = x_all[0]  # 1. the first task founds context 0
-    m[:, 0] = 1.0
-    var = sigma**2
-    for t in range(1, t_max):
-        x = x_all[t]
-        kmax = int(k.max())
-        mk = mu[:, :kmax + 1]  # a view; slot kmax is spare (a new context of the largest K)
-        valid = np.arange(kmax + 1)[None, :] < k[:, None]
-        diff = x - mk
-        sq = (diff**2).sum(axis=2)
-        # 2. log-weights of the K existing contexts and a new one; p = softmax
-        with np.errstate(divide="ignore"):
-            log_w = np.where(valid, np.log(m[:, :kmax + 1]) - sq / (2 * var), -np.inf)
-        log_w = np.concatenate([log_w, log_a[:, None]], axis=1)
-        log_w -= log_w.max(axis=1, keepdims=True)
-        w = np.exp(log_w)
-        p = w / w.sum(axis=1, keepdims=True)
-        p_new = p[:, -1]
-        new = p_new > np.where(valid, p[:, :-1], -np.inf).max(axis=1)  # 3. strict
-        # 4. mu_k <- mu_k + p_k / (m_k + p_k) (x - mu_k) for every existing context (a new
-        # one, m = 0, lands on x itself)
-        keep = np.where(valid, p[:, :-1], 0.0)
-        denom = m[:, :kmax + 1] + keep
-        with np.errstate(invalid="ignore", divide="ignore"):
-            step = np.where(denom > 0, keep / denom, 0.0)
-        mk += step[..., None] * diff
-        mu[new, k[new]] = x
-        k = k + new
-        # 5. z = the nearest centroid after the update (lowest index on a tie), m_z += 1
-        valid = np.arange(kmax + 1)[None, :] < k[:, None]
-        dist = np.where(valid, ((mk - x) ** 2).sum(axis=2), np.inf)
-        z[:, t] = dist.argmin(axis=1)
-        m[rows, z[:, t]] += 1.0
-    return z, k
 
 
 def gaussian_log_marginal(features: np.ndarray, z: np.ndarray,
@@ -437,9 +238,9 @@ def _studies(env_defaults: dict, tasks_seed: int, seeds: Sequence[int],
         f = None
         if cache_dir is not None:
             f = Path(cache_dir) / f"features-{d['env']['name']}-t{tasks_seed}-s{s}-{code_key()}.npz"
-        if f is not None and f.exists():
-            z = np.load(f)
-            out.append(_Features(z["features"], z["labels"]))
+        cached = _cached_features(f) if f is not None else None
+        if cached is not None:
+            out.append(cached)
             continue
         st = DetectionStudy(d, s)
         out.append(_Features(st.features, st.labels))
@@ -453,6 +254,15 @@ def _studies(env_defaults: dict, tasks_seed: int, seeds: Sequence[int],
 class _Features:
     features: np.ndarray
     labels: np.ndarray
+
+
+def _cached_features(f: Path) -> _Features | None:
+    """Features cached by :func:`_studies` (plain arrays: nothing is unpickled), or None."""
+    try:
+        with np.load(f, allow_pickle=False) as z:
+            return _Features(z["features"], z["labels"])
+    except (OSError, ValueError, KeyError, AttributeError):  # absent, damaged or foreign
+        return None
 
 
 def blind_selection(env_defaults: dict[str, dict], tasks_seeds: Sequence[int] = CHECK_TASKS_SEEDS,
@@ -475,33 +285,3 @@ def blind_selection(env_defaults: dict[str, dict], tasks_seeds: Sequence[int] = 
                             "rule": round(time.perf_counter() - t1, 1)})
         rows.append(row)
     return rows
-
-
-def blind_selection_markdown(rows: list[dict]) -> str:
-    """The per-env table of docs/hyperparameters.md ("sigma and alpha")."""
-    if not rows:
-        return ""
-    ts = [str(t) for t in rows[0]["check"]]
-    head = " | ".join(f"K_T / ARI (tasks.seed {t})" for t in ts)
-    lines = [f"Chosen on tasks.seed={rows[0]['selection_tasks_seed']}, features only: the "
-             "detector setting whose partition is most probable under its own CRP mixture "
-             "(docs/hyperparameters.md). Learning seeds "
-             f"{', '.join(map(str, rows[0]['seeds']))}; K_T and ARI are means over them at the "
-             "chosen (sigma, alpha), reported, never used. *s*: the mixture's fitted scale; "
-             "*alpha range*: the alphas tied at the maximum. Written by "
-             "`python -m analysis sigmas`.",
-             "", f"| env | dim | sigma | s | alpha | alpha range | {head} |",
-             "|:--|--:|--:|--:|--:|:--|" + "--:|" * len(ts)]
-    for r in rows:
-        cells = " | ".join(f"{r['check'][t]['K_T_mean']:.1f} / {r['check'][t]['ari_mean']:.2f}"
-                           for t in ts)
-        edge = f" (edge: {', '.join(r['on_edge'])})" if r["on_edge"] else ""
-        lo, hi = r["alpha_range"]
-        lines.append(f"| {r['env']} | {r['dim']} | {r['sigma']:.3g} | {r['fitted_sigma']:.3g} "
-                     f"| {r['alpha']:.3g}{edge} | {lo:.2g} - {hi:.2g} | {cells} |")
-    lines += ["", "K_T per learning seed:", ""]
-    for r in rows:
-        per = "; ".join(f"tasks.seed {t}: {', '.join(map(str, r['check'][t]['K_T']))}"
-                        for t in ts)
-        lines.append(f"- {r['env']}: {per}")
-    return "\n".join(lines) + "\n"

@@ -14,6 +14,7 @@ from __future__ import annotations
 import itertools
 import json
 import shlex
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,24 +28,44 @@ CONF = Path(__file__).resolve().parent.parent / "conf"
 class Job:
     overrides: list[str]
     run_dir: Path
-    state: str  # done | running | interrupted | missing
+    state: str  # done | broken | running | interrupted | missing
     progress: str = ""
 
 
 def _job_overrides(multirun: Path) -> list[list[str]]:
+    """The overrides of each job, in Hydra's job order (what its basic sweeper does): the
+    experiment's ``hydra.sweeper.params``, then the command line's overrides (a key given
+    again replaces the experiment's list in place), expanded into their product. A sweep
+    given entirely on the command line has no params."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
     mr = OmegaConf.load(multirun)
-    params = dict(OmegaConf.to_container(mr.hydra.sweeper.get("params") or {}, resolve=False))
-    fixed: list[str] = []
-    for o in mr.hydra.overrides.task:
-        key, _, value = str(o).partition("=")
-        if key.lstrip("+~") in params or ("," in value and not value.startswith("[")):
-            params[key] = value  # the command line replaces the experiment's list
+    params = mr.hydra.sweeper.get("params")
+    params = OmegaConf.to_container(params, resolve=False) if params is not None else {}
+    lines = [f"{k}={v}" for k, v in params.items()]
+    lines += [str(o) for o in mr.hydra.overrides.task]
+    by_key: dict[str, list[str]] = {}
+    for o in OverridesParser.create().parse_overrides(lines):
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            by_key[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
         else:
-            fixed.append(str(o))
-    keys = list(params)
-    lists = [str(params[k]).split(",") for k in keys]
-    return [fixed + [f"{k}={v}" for k, v in zip(keys, combo, strict=True)]
-            for combo in itertools.product(*lists)]
+            by_key[key] = [f"{key}={o.get_value_element_as_str()}"]
+    return [list(combo) for combo in itertools.product(*by_key.values())]
+
+
+def _summary_state(path: Path) -> tuple[str, str]:
+    """("done", R_bar_ave) for a valid summary.json, else ("broken", why)."""
+    from analysis.schema import summary_problem
+
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        return "broken", f"summary.json: not valid JSON ({type(e).__name__}: {e})"
+    problem = summary_problem(s)
+    if problem is not None:
+        return "broken", f"summary.json: {problem}"
+    return "done", f"R_bar_ave {s['R_bar_ave']:.3f}"
 
 
 def _progress(run_dir: Path, iterations: int | None) -> str:
@@ -85,13 +106,12 @@ def sweep_status(sweep_dir: str | Path) -> tuple[list[Job], str]:
             cfg = compose(config_name="config", overrides=ov, return_hydra_config=True)
             OmegaConf.set_struct(cfg, False)
             cfg.hydra.job.num = num
-            cfg.hydra.job.override_dirname = ",".join(ov)
+            cfg.hydra.job.override_dirname = ",".join(sorted(ov))
             sub = OmegaConf.select(cfg, "hydra.sweep.subdir")
             run_dir = sweep_dir / str(sub)
             ipt = int(cfg.protocol.iterations_per_task)
             if (run_dir / "summary.json").exists():
-                s = json.loads((run_dir / "summary.json").read_text())
-                job = Job(ov, run_dir, "done", f"R_bar_ave {s['R_bar_ave']:.3f}")
+                job = Job(ov, run_dir, *_summary_state(run_dir / "summary.json"))
             elif run_dir.exists():
                 newest = max((p.stat().st_mtime for p in run_dir.glob("*")), default=0)
                 state = "running" if time.time() - newest < 120 else "interrupted"
@@ -111,13 +131,21 @@ def sweep_status(sweep_dir: str | Path) -> tuple[list[Job], str]:
 
 
 def main(sweep_dir: str) -> int:
-    jobs, cmd = sweep_status(sweep_dir)
+    try:
+        jobs, cmd = sweep_status(sweep_dir)
+    except FileNotFoundError as e:  # not a sweep directory: one line, no traceback
+        print(f"python -m analysis status: {e}", file=sys.stderr)
+        return 2
     counts: dict[str, int] = {}
     for j in jobs:
         counts[j.state] = counts.get(j.state, 0) + 1
         rel = j.run_dir.relative_to(Path(sweep_dir))
         print(f"{j.state:12s} {rel}  {j.progress}")
     print(", ".join(f"{n} {s}" for s, n in sorted(counts.items())) + f" of {len(jobs)} jobs")
+    if counts.get("broken"):
+        print(f"{counts['broken']} job(s) hold a summary.json that is not a finished run's "
+              "(resume=true leaves them as they are): look at them with "
+              "python -m dacorl.tracking.check RUN_DIR")
     if cmd:
         print("to resume interrupted jobs and fill the missing ones:\n  " + cmd)
     else:

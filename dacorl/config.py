@@ -120,12 +120,12 @@ class Config:
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
-    cs.store(group="env", name="env_schema", node=EnvConfig)
-    cs.store(group="algo", name="algo_schema", node=AlgoConfig)
-    cs.store(group="algo", name="ppo_schema", node=PPOConfig)
+    cs.store(group="schema/env", name="env", node=EnvConfig)
+    cs.store(group="schema/algo", name="algo", node=AlgoConfig)
+    cs.store(group="schema/algo", name="ppo", node=PPOConfig)
     register_method_schemas(cs)
-    cs.store(group="head_init", name="head_init_schema", node=HeadInitConfig)
-    cs.store(group="protocol", name="protocol_schema", node=ProtocolConfig)
+    cs.store(group="schema/head_init", name="head_init", node=HeadInitConfig)
+    cs.store(group="schema/protocol", name="protocol", node=ProtocolConfig)
 
 
 #: learning and task seeds: numpy's legacy range, which torch.manual_seed accepts too

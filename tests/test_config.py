@@ -166,3 +166,19 @@ def test_a_refused_sweep_job_never_deletes_a_finished_run(run_train, tmp_path):
 def test_llirl_keys_are_checked_before_any_work(override, key):
     with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')} must be"):
         validate(cfg_for("method=llirl", override))
+
+
+@pytest.mark.parametrize("group,schema", [("env", "env_schema"), ("method", "method_schema"),
+                                          ("algo", "ppo_schema"), ("protocol", "protocol_schema")])
+def test_schemas_are_not_options_of_their_groups(tmp_path, run_train, group, schema):
+    # the typed schemas live in the schema/<group> groups: `env=env_schema` is no option
+    from hydra.core.config_store import ConfigStore
+
+    from dacorl.config import register_configs
+
+    register_configs()
+    assert not any(schema in k for k in ConfigStore.instance().repo.get(group, {}))
+    smoke = [] if group == "protocol" else ["protocol=smoke"]  # a later override would win
+    out = run_train(f"{group}={schema}", *smoke, f"hydra.run.dir={tmp_path / 'r'}", check=False)
+    assert out.returncode != 0 and f"Could not find '{group}/{schema}'" in out.stderr
+    assert "Traceback" not in out.stderr and not (tmp_path / "r").exists()

@@ -177,3 +177,12 @@ def test_refused_and_skipped_commands_leave_a_finished_runs_hydra_files(tmp_path
         assert {p.name: p.read_bytes() for p in (d / ".hydra").iterdir()} == files, extra
         assert (d / "summary.json").read_bytes() == summary
     assert json.loads(summary)["method"] == "naive"
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", "{not json", "\"a string\""])
+def test_check_reports_a_summary_that_is_no_object_as_broken(tmp_path, text):
+    from dacorl.tracking.check import BROKEN
+
+    (tmp_path / "summary.json").write_text(text)
+    status, lines = check_run(tmp_path)
+    assert status == BROKEN and any("summary.json: unreadable" in line for line in lines)

@@ -233,6 +233,11 @@ def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
 
     from dacorl.tracking.mcap_sink import McapSink
 
+    # a summary as dacorl/summary.py writes it (the analysis checks it against that schema)
+    summary = json.loads((RUNS / "table1_navigation/smoke/navigation_type1/naive/seed0/"
+                          "summary.json").read_text())
+    summary.update(R_bar_ave=-5.0, git={"commit": "x", "dirty": "false"})
+
     def write(run, with_summary: bool):
         run.mkdir(parents=True)
         sink = McapSink(run / "metrics.mcap")
@@ -243,8 +248,7 @@ def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
         sink.log("/test", {"global_iteration": 1, "period": 0, "iteration": 1,
                            "returns": [-5.0], "R_ave": -5.0}, 1)
         if with_summary:
-            sink.log("/summary", {"R_bar_ave": -5.0, "git": {"commit": "x", "dirty": "false"}},
-                     2)
+            sink.log("/summary", summary, 2)
         sink.flush()  # ... and the process is killed: no close(), no footer
 
     write(tmp_path / "runs" / "done", True)

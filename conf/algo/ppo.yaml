@@ -3,7 +3,7 @@
 # feature baseline (ridge 1e-5) refitted every iteration, gradient norm clipped to 1.0 at every
 # epoch (LLIRL's `learner.step(..., clip=True)`).
 defaults:
-  - ppo_schema
+  - /schema/algo/ppo@_here_
 
 name: ppo
 hidden: 200

@@ -1,7 +1,7 @@
 # REINFORCE, the paper's Table IX (and LLIRL): SGD 0.02, 1 epoch, 16 episodes, gamma 0.95,
 # gradient-norm clip 1.0, no baseline.
 defaults:
-  - algo_schema
+  - /schema/algo/algo@_here_
 
 name: reinforce
 hidden: 200

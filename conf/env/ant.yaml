@@ -1,7 +1,7 @@
 # @package _global_
 # Ant: 1 - 3|v_x - v_g|, v_g in [0, 0.5], 111 + 1 observation dims (SPEC 1.3). PPO by default.
 defaults:
-  - /env/env_schema@env
+  - /schema/env/env@env
   - /algo: ppo
 
 env:

@@ -1,7 +1,7 @@
 # @package _global_
 # HalfCheetah: -|v_x - v_g|, v_g in [0, 2], 20 + 1 observation dims (SPEC 1.3). PPO by default.
 defaults:
-  - /env/env_schema@env
+  - /schema/env/env@env
   - /algo: ppo
 
 env:

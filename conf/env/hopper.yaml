@@ -1,7 +1,7 @@
 # @package _global_
 # Hopper: 1 - 4|v_x - v_g|, v_g in [0, 1], 11 + 1 observation dims (SPEC 1.3). PPO by default.
 defaults:
-  - /env/env_schema@env
+  - /schema/env/env@env
   - /algo: ppo
 
 env:

@@ -1,7 +1,7 @@
 # @package _global_
 # Navigation Type II: the puddles move (transition function), 6 task parameters (SPEC 1.2). REINFORCE by default.
 defaults:
-  - /env/env_schema@env
+  - /schema/env/env@env
   - /algo: reinforce
 
 env:

@@ -1,7 +1,7 @@
 # @package _global_
 # Navigation Type III: goal and puddles change, 8 task parameters (SPEC 1.2). REINFORCE by default.
 defaults:
-  - /env/env_schema@env
+  - /schema/env/env@env
   - /algo: reinforce
 
 env:

@@ -1,5 +1,5 @@
 # a new head copies the head whose context centroid is nearest (default)
 defaults:
-  - head_init_schema
+  - /schema/head_init/head_init@_here_
 
 name: nearest_head

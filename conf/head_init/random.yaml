@@ -1,5 +1,5 @@
 # a new head gets fresh random weights
 defaults:
-  - head_init_schema
+  - /schema/head_init/head_init@_here_
 
 name: random

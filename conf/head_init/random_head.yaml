@@ -1,5 +1,5 @@
 # a new head copies a uniformly chosen existing head
 defaults:
-  - head_init_schema
+  - /schema/head_init/head_init@_here_
 
 name: random_head

@@ -1,7 +1,7 @@
 # CDKD (IQ, Zhang et al. 2022, adapted to policy gradients): sequential k-means with K fixed in
 # advance on the task features, K heads from the first period, DaCoRL's distillation (SPEC 4).
 defaults:
-  - cdkd_schema
+  - /schema/method/cdkd@_here_
 
 name: cdkd
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

@@ -2,7 +2,7 @@
 # (theta*, Fisher of log pi on the last batch before the drop) per detected shift, one plain
 # network (SPEC 4). What it does and how the values were chosen: docs/crlunsup.md.
 defaults:
-  - crlunsup_schema
+  - /schema/method/crlunsup@_here_
 
 name: crlunsup_ewc
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

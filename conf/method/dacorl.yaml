@@ -1,6 +1,6 @@
 # DaCoRL: CRP context detection + expandable multi-head policy + distillation (SPEC 2).
 defaults:
-  - method_schema
+  - /schema/method/method@_here_
 
 name: dacorl
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

@@ -1,7 +1,7 @@
 # LLIRL (Wang et al. 2021): CRP mixture of environment models fitted by one EM step per task,
 # one plain policy network per cluster, no forgetting guard (SPEC 4, docs/llirl.md).
 defaults:
-  - llirl_schema
+  - /schema/method/llirl@_here_
 
 name: llirl
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

@@ -1,6 +1,6 @@
 # Naive: one plain network trained on every task in turn, no forgetting guard.
 defaults:
-  - method_schema
+  - /schema/method/method@_here_
 
 name: naive
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

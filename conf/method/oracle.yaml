@@ -1,6 +1,6 @@
 # Oracle: DaCoRL with the detector replaced by the generating-cluster labels (K_T = 4).
 defaults:
-  - method_schema
+  - /schema/method/method@_here_
 
 name: oracle
 # the composition (dacorl.registry pins it for this name; docs/extending.md)

@@ -1,7 +1,7 @@
 # @package _global_
 # A few tasks and iterations: an end-to-end check in seconds, for tests.
 defaults:
-  - /protocol/protocol_schema@protocol
+  - /schema/protocol/protocol@protocol
 
 protocol:
   name: smoke

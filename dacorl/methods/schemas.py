@@ -90,7 +90,7 @@ class LLIRLConfig(MethodConfig):
 
 
 def register_method_schemas(cs) -> None:
-    cs.store(group="method", name="method_schema", node=MethodConfig)
-    cs.store(group="method", name="crlunsup_schema", node=CRLUnsupConfig)
-    cs.store(group="method", name="cdkd_schema", node=CDKDConfig)
-    cs.store(group="method", name="llirl_schema", node=LLIRLConfig)
+    cs.store(group="schema/method", name="method", node=MethodConfig)
+    cs.store(group="schema/method", name="crlunsup", node=CRLUnsupConfig)
+    cs.store(group="schema/method", name="cdkd", node=CDKDConfig)
+    cs.store(group="schema/method", name="llirl", node=LLIRLConfig)

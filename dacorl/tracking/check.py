@@ -135,6 +135,15 @@ def _planned_iterations(m: McapRecovery) -> int | None:
         return None
 
 
+def _read_summary(path: Path) -> dict | str:
+    """The summary, or why it cannot be read (invalid JSON, not an object)."""
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        return f"unreadable ({type(e).__name__})"
+    return s if isinstance(s, dict) else f"unreadable (a {type(s).__name__}, not an object)"
+
+
 def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
     """(status, report lines) for one run directory; see the module docstring."""
     run_dir = Path(run_dir)
@@ -163,8 +172,11 @@ def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
     if not rrds:
         lines.append("  run.rrd: absent (tracking.rerun=false?)")
     summary = run_dir / "summary.json"
-    if summary.exists():
-        s = json.loads(summary.read_text())
+    s = _read_summary(summary) if summary.exists() else None
+    if isinstance(s, str):  # unreadable: say why, as a broken file
+        lines.append(f"  summary.json: {s}")
+        status = BROKEN
+    elif s is not None:
         lines.append(f"  summary.json: run finished ({s.get('iterations')} iterations, "
                      f"R_bar_ave {s.get('R_bar_ave')})")
     else:

@@ -25,7 +25,8 @@ class McapSink(Sink):
     def __init__(self, path: Path):
         self.path = Path(path)
         self._f = open(self.path, "wb")
-        self._w = Writer(self._f, compression=CompressionType.ZSTD)
+        # data CRCs: a flipped byte anywhere (metadata text too) reads as damage, not as data
+        self._w = Writer(self._f, compression=CompressionType.ZSTD, enable_data_crcs=True)
         self._w.start(profile="", library="dacorl")
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}

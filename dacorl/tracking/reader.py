@@ -2,42 +2,73 @@
 
 A run killed mid-way (SIGKILL, OOM, a cluster pre-emption) leaves an MCAP without its summary
 section and footer, possibly ending in a half-written chunk. Everything is therefore read in one
-sequential pass (what mcap's ``NonSeekingReader`` does), which needs no footer, and reading
-stops at the first record that cannot be decoded: what came before is kept, and the loss is
-described instead of raised.
+sequential pass (what mcap's ``NonSeekingReader`` does), which needs no footer; what a cut tail
+loses is described instead of raised.
+
+A file damaged in the middle (a flipped byte, a bad sector) loses only the records the damage
+touches. Every top-level record is framed by its opcode and length, and every chunk carries a
+CRC of its content: a record that does not decode (or a chunk whose CRC fails) is skipped, and
+reading resumes at the next intact record, the first position from which well-formed records
+lead to a chunk whose CRC checks or to the footer at the end of the file. The channels of a
+damaged first chunk are taken from the file's summary section when it is intact. Only the
+chunks carry CRCs (the writer leaves the data-section CRC 0): damage that leaves a metadata
+record well-formed cannot be seen.
+
+(A little over 300 lines: the recovery stays with the platform's one MCAP reader, which
+``dacorl.tracking.check`` and ``analysis`` share, rather than in a second MCAP module.)
 """
 
 from __future__ import annotations
 
+import io
 import json
 import logging
 import os
+import re
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.records import Channel, Footer, Message, Metadata
-from mcap.stream_reader import StreamReader
+import mcap.records
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile, InvalidMagic
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata
+from mcap.stream_reader import breakup_chunk
 
 log = logging.getLogger("dacorl")
+
+MAGIC = b"\x89MCAP0\r\n"
+_HEAD = 9  # a record's opcode (1 byte) and length (8 bytes)
+_FOOTER = _HEAD + 20  # the footer record: summary start, summary offset start, summary CRC
+#: the reader of each record type, by opcode (Opcode.DATA_END -> mcap.records.DataEnd, ...)
+_KINDS = {op: getattr(mcap.records, op.name.title().replace("_", "")) for op in Opcode}
+_OPCODE = re.compile(rb"[\x01-\x0f]")  # where a record may start: the format's opcodes
 
 
 @dataclass
 class McapRecovery:
-    """What a (possibly truncated) ``metrics.mcap`` holds, and what is missing."""
+    """What a (possibly truncated or damaged) ``metrics.mcap`` holds, and what is missing."""
 
     path: Path
     topics: dict[str, list[dict]] = field(default_factory=dict)
     metadata: dict[str, dict] = field(default_factory=dict)
-    complete: bool = False  # the footer was read: the writer finished the file
-    error: str | None = None  # why reading stopped early (None when complete)
+    complete: bool = False  # the footer was read and nothing was damaged: nothing lost
+    error: str | None = None  # why records were lost, the first loss in the file (None: none)
     raw_error: str | None = None  # the same as "<type>: <message>", message empty or not
     file_bytes: int = 0
     good_bytes: int = 0  # end of the last record that decoded completely
     num_messages: int = 0
+    footer: bool = False  # the footer was read (the writer finished the file)
+    #: (start, end, why): byte ranges in the middle skipped as damaged; records resumed after
+    damaged: list[tuple[int, int, str]] = field(default_factory=list)
+    tail_error: str | None = None  # why the last records are lost (None: the footer was read)
+    orphans: int = 0  # messages dropped because the chunk defining their channel was damaged
 
     @property
     def lost_bytes(self) -> int:
-        return self.file_bytes - self.good_bytes
+        return self.file_bytes - self.good_bytes + sum(b - a for a, b, _ in self.damaged)
 
     @property
     def last_iteration(self) -> int | None:
@@ -59,46 +90,197 @@ class McapRecovery:
                 f"(last test {self.last_test})")
         if self.complete:
             return f"{name}: complete; {span}"
-        what = "truncated" if self.num_messages else "unreadable"
-        return (f"{name}: {what}; recovered {span}; footer missing; {self.lost_bytes} "
-                f"trailing bytes undecodable ({self.error})")
+        tail = "footer read" if self.footer else (
+            f"footer missing; {self.file_bytes - self.good_bytes} trailing bytes undecodable "
+            f"({self.tail_error})")
+        if not self.damaged:
+            what = "truncated" if self.num_messages else "unreadable"
+            return f"{name}: {what}; recovered {span}; {tail}"
+        regions = ", ".join(f"{a}-{b}" for a, b, _ in self.damaged[:3]) + (
+            f" and {len(self.damaged) - 3} more" if len(self.damaged) > 3 else "")
+        lost = sum(b - a for a, b, _ in self.damaged)
+        what = "damaged" if self.footer else "damaged and truncated"
+        orphans = (f"; {self.orphans} messages of channels defined in a damaged chunk dropped"
+                   if self.orphans else "")
+        return (f"{name}: {what}; recovered {span}; {lost} damaged bytes skipped (bytes "
+                f"{regions}: {self.damaged[0][2]}){orphans}; {tail}")
+
+
+class _Damage(Exception):
+    """A record that is whole but does not decode, or a chunk whose CRC fails."""
+
+
+def _why(e: Exception) -> str:
+    if isinstance(e, _Damage):
+        return str(e)
+    return f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+
+
+def _record_at(data: bytes, pos: int):
+    """(end, record, items) of the top-level record at ``pos``; items: a chunk's channels and
+    messages (decoded JSON) in order. Raises EndOfFile when the record runs past the end of
+    the data, _Damage when it is whole but does not decode."""
+    if pos + _HEAD > len(data):
+        raise EndOfFile()
+    op, (length,) = data[pos], struct.unpack_from("<Q", data, pos + 1)
+    end = pos + _HEAD + length
+    if end > len(data):
+        raise EndOfFile()
+    if op not in _KINDS:
+        raise _Damage(f"unknown opcode 0x{op:02x} at byte {pos}")
+    stream = ReadDataStream(io.BytesIO(data[pos + _HEAD:end]))
+    try:
+        rec = Message.read(stream, length) if op == Opcode.MESSAGE else _KINDS[op].read(stream)
+        inner = breakup_chunk(rec, validate_crc=True) if isinstance(rec, Chunk) else [rec]
+        items = [(r.channel_id, json.loads(r.data)) if isinstance(r, Message) else r
+                 for r in inner if isinstance(r, Message | Channel)]
+    except Exception as e:  # noqa: BLE001 - whatever fails to decode is damage
+        raise _Damage(_why(e)) from None
+    if isinstance(rec, Footer) and not MAGIC.startswith(data[end:end + len(MAGIC)]):
+        raise _Damage("no magic after the footer")  # (a cut inside the magic loses nothing)
+    return end, rec, items
+
+
+def _anchored(data: bytes, pos: int) -> bool:
+    """Whether well-formed records from ``pos`` lead to a chunk whose CRC checks or to the
+    footer at the end of the file: a place where reading may resume after damage."""
+    while True:
+        try:
+            end, rec, _ = _record_at(data, pos)
+        except (EndOfFile, _Damage):
+            return False
+        if isinstance(rec, Chunk):
+            return rec.uncompressed_crc != 0
+        if isinstance(rec, Footer):
+            return len(data) <= end + len(MAGIC)
+        pos = end
+
+
+def _resume_at(data: bytes, pos: int, declared_end: int | None, after: int) -> int | None:
+    """Where intact records resume after the damaged record at ``pos``: the end its length
+    declares if an anchored record starts there, else the first anchored position after
+    ``after``; None when nothing intact follows (a cut tail). ``after`` is the start of the
+    last record read: a damaged length there sends reading into the middle of the next
+    record, and that record is found again from there."""
+    if declared_end is not None and declared_end <= len(data) and _anchored(data, declared_end):
+        return declared_end
+    for m in _OPCODE.finditer(data, after + 1):
+        p = m.start()
+        if p + _HEAD > len(data):
+            return None
+        if p + _HEAD + struct.unpack_from("<Q", data, p + 1)[0] <= len(data) \
+                and _anchored(data, p):
+            return p
+    return None
+
+
+def _summary_channels(data: bytes) -> dict[int, str]:
+    """Channel id -> topic from the summary section, when the footer and it are intact."""
+    foot = len(data) - len(MAGIC) - _FOOTER
+    if foot < len(MAGIC) or data[-len(MAGIC):] != MAGIC or data[foot] != Opcode.FOOTER:
+        return {}
+    pos, out = struct.unpack_from("<Q", data, foot + _HEAD)[0], {}
+    while 0 < pos < foot:
+        try:
+            pos, rec, _ = _record_at(data, pos)
+        except (EndOfFile, _Damage):
+            break
+        if isinstance(rec, Channel):
+            out[rec.id] = rec.topic
+    return out
+
+
+class _Reader:
+    """The state of one pass over the records of a file."""
+
+    def __init__(self, data: bytes, rec: McapRecovery):
+        self.data, self.rec = data, rec
+        self.channels: dict[int, str] = {}
+        self.from_summary: dict[int, str] | None = None
+
+    def take(self, r, items) -> None:
+        rec = self.rec
+        for item in items:
+            if isinstance(item, Channel):
+                self.channels[item.id] = item.topic
+                continue
+            cid, msg = item
+            if cid not in self.channels:  # defined in a damaged chunk: the summary knows it
+                if self.from_summary is None:
+                    self.from_summary = _summary_channels(self.data)
+                if cid not in self.from_summary:
+                    rec.orphans += 1
+                    continue
+                self.channels[cid] = self.from_summary[cid]
+            rec.topics.setdefault(self.channels[cid], []).append(msg)
+            rec.num_messages += 1
+        if isinstance(r, Metadata):
+            rec.metadata[r.name] = dict(r.metadata)
+
+    def damage(self, pos: int, e: Exception, after: int) -> int | None:
+        """Note the loss at ``pos``; where to read on (None: the rest is lost)."""
+        data = self.data
+        declared = pos + _HEAD + struct.unpack_from("<Q", data, pos + 1)[0] \
+            if pos + _HEAD <= len(data) else None
+        nxt = _resume_at(data, pos, declared, after)
+        if nxt is None:
+            self.rec.tail_error = _why(e)
+            self.rec.raw_error = f"{type(e).__name__}: {e}"
+        else:
+            self.rec.damaged.append((pos, nxt, _why(e)))
+        return nxt
+
+
+def _start(data: bytes, rec: McapRecovery) -> int | None:
+    """Where the records begin: after the magic; a damaged magic is skipped like a record."""
+    if len(data) < len(MAGIC):
+        rec.tail_error, rec.raw_error = "EndOfFile", "EndOfFile: "
+        return None
+    if data[:len(MAGIC)] == MAGIC:
+        return len(MAGIC)
+    bad = InvalidMagic(tuple(data[:len(MAGIC)]))
+    if _anchored(data, len(MAGIC)):
+        rec.damaged.append((0, len(MAGIC), _why(bad)))
+        return len(MAGIC)
+    rec.tail_error, rec.raw_error = _why(bad), f"{type(bad).__name__}: {bad}"
+    return None
 
 
 def recover_mcap(path: str | os.PathLike) -> McapRecovery:
-    """Read every complete record of ``path`` in file order; never raises on a damaged tail."""
+    """Read every intact record of ``path`` in file order; never raises on a damaged file."""
     path = Path(path)
-    rec = McapRecovery(path=path, file_bytes=path.stat().st_size)
-    channels: dict[int, str] = {}
-    with open(path, "rb") as f:
-        # validate_crcs: a chunk cut or garbled by the kill is rejected rather than half-read
-        stream = StreamReader(f, validate_crcs=True)
+    data = path.read_bytes()
+    rec = McapRecovery(path=path, file_bytes=len(data))
+    reader, pos = _Reader(data, rec), _start(data, rec)
+    last = len(MAGIC) - 1  # the start of the last record read
+    while pos is not None:
         try:
-            for r in stream.records:
-                if isinstance(r, Channel):
-                    channels[r.id] = r.topic
-                elif isinstance(r, Message):
-                    rec.topics.setdefault(channels[r.channel_id], []).append(
-                        json.loads(r.data))
-                    rec.num_messages += 1
-                elif isinstance(r, Metadata):
-                    rec.metadata[r.name] = dict(r.metadata)
-                elif isinstance(r, Footer):
-                    rec.complete = True
-                # the reader does not buffer ahead, and a chunk's messages are yielded only
-                # after the whole chunk was read and checked: tell() is the end of good data
-                rec.good_bytes = f.tell()
-        except Exception as e:  # noqa: BLE001 - any decoding error marks the end of the data
-            rec.error = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
-            rec.raw_error = f"{type(e).__name__}: {e}"
-    if rec.complete:
-        rec.good_bytes = rec.file_bytes
+            end, r, items = _record_at(data, pos)
+        except (EndOfFile, _Damage) as e:
+            pos = reader.damage(pos, e, last)
+            continue
+        reader.take(r, items)
+        last = pos
+        if isinstance(r, DataEnd) and r.data_section_crc and not rec.damaged \
+                and zlib.crc32(data[:pos]) != r.data_section_crc:  # an undecoded alteration
+            rec.damaged.append((pos, pos, "CRCValidationError: data section CRC mismatch"))
+        rec.good_bytes, pos = end, end
+        if isinstance(r, Footer):
+            rec.footer, rec.good_bytes, pos = True, len(data), None
+    rec.complete = rec.footer and not rec.damaged
+    rec.error = rec.tail_error
+    if rec.damaged:  # the first loss in the file; it reads as damage, never as a cut tail
+        a, b, why = rec.damaged[0]
+        more = f"; {len(rec.damaged) - 1} more damaged region(s)" if len(rec.damaged) > 1 else ""
+        rec.error = rec.raw_error = f"damaged: bytes {a}-{b} skipped ({why}){more}"
     return rec
 
 
 def read_mcap(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict]]:
     """All records by topic (in log order) and all metadata records by name.
 
-    A truncated file (a killed run) yields what it holds; a warning says what was lost.
+    A truncated or damaged file (a killed run) yields what it holds; a warning says what was
+    lost.
     """
     rec = recover_mcap(path)
     if not rec.complete:
