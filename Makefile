@@ -53,6 +53,15 @@ $(SCALE_STAMP): pyproject.toml
 test-scale: $(SCALE_STAMP)
 	$(SCALE_VENV)/bin/python -m pytest -q -p no:cacheprovider -m 'scale or not scale' tests/test_launchers.py $(ARGS)
 
+# A screenshot of a recording in rerun's web viewer as a browser shows it (tools/viewer_shot.py:
+# headless Debian `chromium`, everything on 127.0.0.1): RUN=<run dir or .rrd> [OUT=shot.png].
+# Its check, not in `make test`: .venv/bin/python -m pytest -m scale tests/test_viewer_browser.py
+viewer-shot: setup
+	@test -n "$(RUN)" || { echo "usage: make viewer-shot RUN=<run dir or .rrd> [OUT=shot.png]"; exit 2; }
+	$(PY) tools/viewer_shot.py $(RUN) $(if $(OUT),-o $(OUT)) $(ARGS)
+
+.PHONY: viewer-shot
+
 bench: setup
 	$(PY) -m bench $(ARGS)
 

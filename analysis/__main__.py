@@ -1,5 +1,6 @@
 """Command line: ``python -m analysis tables|figures|alphas|sigmas|export [--runs DIR]
-[--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``."""
+[--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``,
+``python -m analysis compare RUNS [-o FILE] [--spawn]``."""
 
 from __future__ import annotations
 
@@ -93,6 +94,10 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
 def _other_command(argv: list[str]) -> int | None:
     """``report``, ``lambdas`` and ``status``, which take their own arguments; None for the
     others."""
+    if argv[:1] == ["compare"]:  # python -m analysis compare RUNS... [-o compare.rrd] [--spawn]
+        from analysis.compare import main as compare_main
+
+        return compare_main(argv[1:])
     if argv[:1] == ["report"]:  # python -m analysis report [--check]
         from analysis.report import main as report_main
 

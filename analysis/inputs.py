@@ -82,13 +82,14 @@ class Context:
         r = self._base(envs)
         if not r.empty:
             r = r[(r["method"] == "dacorl") & (r["head_init"] == DEFAULT_HEAD_INIT)]
-            # alphas that form the same contexts run the same computation (alpha acts only
-            # through the assignments): such runs are one experiment and count once, the
-            # lowest alpha's kept. Identical results to the last bit identify them.
-            same = ["env", "seed", "protocol", "tasks_seed", "num_tasks", "num_contexts",
-                    "R_bar_ave", "forgetting", "ari"]
-            same = [c for c in same if c in r.columns]
-            r = r.sort_values(["alpha", "path"]).drop_duplicates(same).sort_index()
+            # alphas that form the same contexts (the same task-to-context assignment of the
+            # same seed) are one experiment: alpha acts through the assignments (and, a little,
+            # through the centroids' updates, so such runs may differ in the last digits).
+            # One run per (seed, assignment) counts, the lowest alpha's.
+            r = r.sort_values(["alpha", "path"])
+            if len(r):
+                keys = [_same_contexts_key(row) for _, row in r.iterrows()]
+                r = r[~pd.Series(keys, index=r.index).duplicated()].sort_index()
         p = self.pick_protocol(r)
         return (r[r["protocol"] == p] if not r.empty else r), p
 
@@ -134,6 +135,15 @@ class Context:
             parts.append(f"{skey}={swept}")
             out.append(" ".join(parts))
         return sorted(out)
+
+
+def _same_contexts_key(row: pd.Series) -> tuple:
+    """What identifies one Table III experiment: env, seed, protocol, task sequence and the
+    context assignments; a run without recorded assignments is only ever equal to itself."""
+    assign = row.get("assignments")
+    assign = assign if isinstance(assign, str) and assign else ("path", row["path"])
+    return (row["env"], row["seed"], row["protocol"], row["tasks_seed"], row["num_tasks"],
+            assign)
 
 
 _ORDER = {**{m: i for i, m in enumerate(ALL_METHODS)},

@@ -128,6 +128,9 @@ def _row(rec: RunRecord) -> dict:
         notes.append(f"damaged MCAP ({error.removeprefix('damaged: ')})"
                      if error.startswith("damaged: ") else f"truncated MCAP ({rec.error})")
     row["status"] = "; ".join(notes) if notes else "complete"
+    # the task-to-context assignment of every started period (Table III counts one run per
+    # seed and assignment)
+    row["assignments"] = " ".join(map(str, rec.contexts))
     return row
 
 

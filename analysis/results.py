@@ -268,10 +268,19 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
                          f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
                          "python -m analysis export")
     str_cols = {c: str for c in ("path", "env", "method", "protocol", "head_init", "status",
-                                 "commit", "dirty")}
+                                 "commit", "dirty", "assignments")}
     runs = pd.read_csv(path / RUNS_CSV, dtype=str_cols, keep_default_na=True)
     if "status" in runs:
         runs["status"] = runs["status"].fillna("")
+    if "commit" not in runs or "assignments" not in runs:
+        # exports before 2026-12-17 lack these columns: the summaries hold them
+        summaries = load_summaries(path) if (path / SUMMARIES).exists() else {}
+        if "commit" not in runs:
+            runs = _git_columns(runs, summaries)
+        if "assignments" not in runs:
+            runs["assignments"] = [" ".join(map(str, (summaries.get(p) or {}).get(
+                "context_assignments") or [])) for p in runs["path"]]
+    runs["assignments"] = runs["assignments"].fillna("")
     curves = pd.read_csv(path / CURVES, dtype={"path": str})
     train = pd.read_csv(path / TRAIN)
     paths = runs["path"].to_numpy()

@@ -73,7 +73,8 @@ def write_sensitivity(ctx: Context, out: Path) -> list[Path]:
     lines = ["# Sensitivity of DaCoRL to sigma and lambda (Type I navigation)", "",
              f"DaCoRL on the selection task sequence tasks.seed={SELECTION_TASKS_SEED} (the "
              "tables use tasks.seed=0), one key varied at a time from the defaults (sigma 0.25, "
-             f"lambda {DEFAULT_LAMBDA:g}); mean ± std over learning seeds; protocol "
+             f"lambda {DEFAULT_LAMBDA:g}); mean ± std over learning seeds (sample std, ddof 1); "
+             "protocol "
              f"`{protocol}`. Runs: `python launch/train.py -m +experiment=sensitivity_type1 "
              "context.sigma=...` (or `method.kd_lambda=...`).", "",
              "| sigma | lambda | seeds | " + " | ".join(lab for _, lab in METRICS) + " |",

@@ -14,6 +14,12 @@ METHOD_LABELS: dict[str, str] = {name: e.label for name, e in REGISTRY.items()}
 METHOD_COLORS: dict[str, str] = {name: e.colour for name, e in REGISTRY.items()}
 #: the Oracle is given the labels: the paper leaves it out of "best value" and of Tables IV-VIII
 BASELINES: tuple[str, ...] = tuple(m for m in METHODS if m not in TOLD_LABELS)
+#: line style and marker per method, so that curves drawn on top of each other (DaCoRL and
+#: its Oracle often coincide) stay visible; ablations cycle through the same list
+_LINES = (("-", "o"), ("--", "s"), ("-.", "^"), (":", "D"), ("-", "v"), ("--", "P"),
+          ("-.", "X"), (":", "*"))
+METHOD_LINES: dict[str, tuple[str, str]] = {
+    m: _LINES[i % len(_LINES)] for i, m in enumerate(dict.fromkeys(METHODS + ALL_METHODS))}
 
 NAVIGATION: tuple[str, ...] = ("navigation_type1", "navigation_type2", "navigation_type3")
 MUJOCO: tuple[str, ...] = ("hopper", "halfcheetah", "ant")
@@ -28,6 +34,8 @@ HEAD_INIT_LABELS: dict[str, str] = {"random": "Random", "random_head": "Random H
                                     "nearest_head": "Nearest Head"}
 HEAD_INIT_COLORS: dict[str, str] = {"random": "#1f77b4", "random_head": "#ff7f0e",
                                     "nearest_head": "#d62728"}
+HEAD_INIT_LINES: dict[str, tuple[str, str]] = {"random": (":", "s"), "random_head": ("--", "^"),
+                                               "nearest_head": ("-", "o")}
 DEFAULT_HEAD_INIT = "nearest_head"
 
 #: preference when runs of several protocols exist for one table: the most faithful first

@@ -17,6 +17,7 @@ from analysis.stats import make_cell
 
 PAPER_VALUES = Path(__file__).with_name("paper_values.json")
 NA = "na"  # a cell that cannot exist (e.g. no alpha gives that K_T): the paper's "-"
+EMPTY = "empty"  # a cell no sweep aims at and no run reached (Table III's K_T >= 9)
 
 
 @dataclass

@@ -6,7 +6,7 @@ import math
 
 from analysis.grids import decades
 from analysis.stats import Cell
-from analysis.table_model import NA, Table
+from analysis.table_model import EMPTY, NA, Table
 
 
 def _num(x: float, digits: int = 2) -> str:
@@ -39,6 +39,8 @@ def _text(t: Table, cell, tex: bool, bold: bool = False) -> str:
         return "\\textit{missing}" if tex else "*missing*"
     if cell is NA:
         return "$-$" if tex else "-"
+    if cell is EMPTY:
+        return "\\textit{no runs}" if tex else "no runs"
     if t.kind == "interval":
         return _range(cell, tex)
     if t.kind == "count":

@@ -25,7 +25,7 @@ def to_markdown(t: Table, ctx: Context) -> str:
         return _interval_markdown(t, ctx)
     bold = _bold_set(t)
     out = [f"# Table {ROMAN[t.number]}: {_plain(t.caption)}", ""]
-    what = {"stat": "mean ± std over seeds (population std)",
+    what = {"stat": "mean ± std over seeds (sample std, ddof 1; one run: its value and n=1)",
             "interval": "alpha interval [lowest, highest]",
             "count": "episodes per run (mean over runs)"}[t.kind]
     line = f"Ours: {what}"
@@ -38,7 +38,8 @@ def to_markdown(t: Table, ctx: Context) -> str:
             (" (Oracle left out, as in the paper)" if "oracle" in t.no_bold
              and any(r == "oracle" for r, _ in t.rows) else "")
     if t.kind == "stat":
-        line += f"; seeds and bootstrap 95% CI per cell in {t.name}.csv"
+        line += (f"; seeds and a 95% Student t interval of the mean per cell in {t.name}.csv "
+                 "(none for one run)")
     out += [line + ".", ""]
     header = [t.corner.replace("$", "").replace("\\bar{\\mathcal{R}}", "R")] + \
         [lab for _, lab in t.cols]

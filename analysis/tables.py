@@ -2,7 +2,7 @@
 
 Every table comes in the paper's layout (rows, columns, bold best value), with the paper's
 value beside ours in a second view, and a CSV holding, for every cell, the mean, the std, the
-number of seeds and a bootstrap 95% confidence interval.
+number of seeds and a 95% Student t interval of the mean (:mod:`analysis.stats`).
 
 The pieces: :mod:`analysis.table_model` (a table as data), :mod:`analysis.tables_methods`
 (Tables I, II, IV-VI, VIII), :mod:`analysis.tables_contexts` (Tables III, VII),
@@ -75,10 +75,14 @@ def write_tables(ctx: Context, out: Path) -> list[Path]:
             p = out / f"{t.name}.{ext}"
             p.write_text(fn(t, ctx))
             written.append(p)
+    from analysis.aggregate import write_aggregate
     from analysis.claims import write_claims
+    from analysis.provenance import write_provenance
     from analysis.sensitivity import write_sensitivity
+    from analysis.settings import write_settings
 
-    return written + write_sensitivity(ctx, out) + write_claims(ctx, load_paper_values(), out)
+    return written + write_sensitivity(ctx, out) + write_claims(ctx, load_paper_values(), out) \
+        + write_aggregate(ctx, out) + write_provenance(ctx, out) + write_settings(ctx, out)
 
 
 def partial_commands(ctx: Context) -> list[str]:

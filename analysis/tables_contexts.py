@@ -5,21 +5,33 @@ from __future__ import annotations
 
 from analysis.select import Context
 from analysis.style import ENV_LABELS, K_VALUES, NAVIGATION
-from analysis.table_model import NA, Table, _cells, _paper
+from analysis.table_model import EMPTY, NA, Table, _cells, _paper
+
+#: Table III's last row: every run that ended with more contexts than the paper's rows
+BEYOND = "≥9"
+
+
+def _k_row(k) -> object:
+    if k != k:
+        return None
+    return int(k) if int(k) <= K_VALUES[-1] else BEYOND
 
 
 def table3(ctx: Context, pv: dict) -> Table:
     runs, protocol = ctx.contexts_runs(NAVIGATION)
-    rows = [(k, str(k)) for k in K_VALUES]
+    rows = [(k, str(k)) for k in K_VALUES] + [(BEYOND, BEYOND)]
     cols = [(e, ENV_LABELS[e]) for e in NAVIGATION]
     if not runs.empty:
-        runs = runs.assign(K=runs["num_contexts"])
+        runs = runs.assign(K=[_k_row(k) for k in runs["num_contexts"]])
     cells = _cells(runs, rows, cols, "K", "env", "R_bar_ave") if not runs.empty else \
         {(r, c): None for r, _ in rows for c, _ in cols}
     from analysis.detection import choose_alpha
 
     for (k, e), c in list(cells.items()):
         if c is not None:
+            continue
+        if k == BEYOND:  # no sweep aims above the paper's rows
+            cells[(k, e)] = EMPTY
             continue
         alpha = choose_alpha(ctx.intervals.get(e, {}), k) if e in ctx.intervals else None
         if e in ctx.intervals and alpha is None:
@@ -34,8 +46,10 @@ def table3(ctx: Context, pv: dict) -> Table:
               metric="R_bar_ave")
     t.notes.append("Rows are the K_T each run ended with (its summary's num_contexts), so runs "
                    "of one alpha may fall in different rows: exploration noise differs by "
-                   "learning seed. Runs of different alphas that formed the same contexts are "
-                   "the same computation and count once. The sweep's alpha per K_T "
+                   "learning seed. Runs of different alphas that formed the same context "
+                   "assignment on the same seed are one experiment and count once (the lowest "
+                   f"alpha's run). Row {BEYOND}: the runs that ended with 9 or more contexts, "
+                   "beyond the paper's rows (no sweep aims at them). The sweep's alpha per K_T "
                    "(`python -m analysis alphas`): among the alphas giving it on the most "
                    "learning seeds, the one nearest the log-middle of its range on seed 0 "
                    "(Table VII). '-': no alpha (0, or 1e-120 to 10 on Table VII's log grid) "

@@ -7,7 +7,7 @@ import pandas as pd
 
 from analysis.select import Context
 from analysis.stats import make_cell
-from analysis.style import BASELINES, ENV_LABELS, METHOD_LABELS, METHODS, MUJOCO, NAVIGATION
+from analysis.style import BASELINES, ENV_LABELS, METHOD_LABELS, MUJOCO, NAVIGATION
 from analysis.table_model import Table, _cells, _paper
 
 
@@ -41,30 +41,45 @@ def _sequence_notes(ctx: Context, runs: pd.DataFrame, envs) -> list[str]:
     return notes
 
 
+#: Table VIII's columns: the paper's three, then what the paper does not count
+COUNT_COLUMNS = (("context_detection", "Context Detection"), ("policy_learning", "Policy Learning"),
+                 ("total", "Total"), ("test_selection", "Test-time selection"),
+                 ("evaluation", "Evaluation"))
+
+
 def table8(ctx: Context, pv: dict) -> Table:
+    """Episodes per run, one block of rows per env and task-sequence length T (counts scale
+    with T and with the protocol's iterations per task, so no block pools runs of two)."""
     runs, protocol = ctx.main_runs(NAVIGATION + MUJOCO)
-    rows = [(m, METHOD_LABELS[m]) for m in BASELINES]
-    cols = [("context_detection", "Context Detection"), ("policy_learning", "Policy Learning"),
-            ("total", "Total")]
-    cells = {}
-    for m, _ in rows:
-        sub = runs[runs["method"] == m] if not runs.empty else runs
-        for c, _ in cols:
-            cell = make_cell(sub[f"episodes_{c}"], sub["seed"], sub["partial"],
-                             sub["path"]) \
-                if len(sub) else None
-            cells[(m, c)] = cell if cell is not None and cell.n else None
-        if not len(sub):
-            for e in NAVIGATION:
-                ctx.need_main(e, m, protocol)
+    rows, cells, paper, firsts = [], {}, {}, []
+    for e in NAVIGATION + MUJOCO:
+        sub_e = runs[runs["env"] == e] if not runs.empty else runs
+        ts = sorted({int(x) for x in sub_e["num_tasks"] if pd.notna(x)}) if len(sub_e) else []
+        d = ctx.defaults.get(e)
+        if not ts:
+            ts = [int(d["tasks"]["num_tasks"])] if d is not None else [50]
+        for T in ts:
+            firsts.append(f"{e}/T{T}/{BASELINES[0]}")
+            for m in BASELINES:
+                key = f"{e}/T{T}/{m}"
+                rows.append((key, f"{ENV_LABELS[e]}, T={T}: {METHOD_LABELS[m]}"))
+                sub = sub_e[(sub_e["method"] == m) & (sub_e["num_tasks"] == T)] \
+                    if len(sub_e) else sub_e
+                for c, _ in COUNT_COLUMNS:
+                    cell = make_cell(sub[f"episodes_{c}"], sub["seed"], sub["partial"],
+                                     sub["path"]) if len(sub) else None
+                    cells[(key, c)] = cell if cell is not None and cell.n else None
+                    paper[(key, c)] = pv["table8"].get(m, {}).get(c)
+                if not len(sub):
+                    ctx.need_main(e, m, protocol)
     t = Table(8, "Statistics of agent-environment interaction episodes in the training process "
-                 "of all methods", "table:sample_efficiency", "Methods", rows, cols, cells,
-              _paper(pv["table8"], rows, cols), protocol, None, kind="count", no_bold=(),
-              rule_before=("cdkd",))
-    if not runs.empty:
-        extra = runs.groupby("method")[["episodes_test_selection", "episodes_evaluation"]].mean()
-        parts = [f"{METHOD_LABELS[m]} {extra.loc[m].iloc[0]:,.0f} + "
-                 f"{extra.loc[m].iloc[1]:,.0f}" for m in METHODS if m in extra.index]
-        t.notes.append("Not counted by the paper (test-time policy selection + evaluation "
-                       "episodes per run): " + "; ".join(parts) + ".")
+                 "of all methods", "table:sample_efficiency", "Methods", rows,
+              list(COUNT_COLUMNS), cells, paper, protocol, None, kind="count", no_bold=(),
+              rule_before=tuple(firsts[1:]))
+    t.notes.append("One block of rows per env and task-sequence length T (tasks.num_tasks): "
+                   "episode counts scale with T and with the protocol's iterations per task, "
+                   "so only blocks at protocol `paper` with T=50 compare with the paper's "
+                   "column (which is the same for every env). Test-time selection (exploring "
+                   "each test task to choose a head) and evaluation episodes are not counted "
+                   "by the paper ('-').")
     return t

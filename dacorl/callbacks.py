@@ -12,10 +12,11 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from dacorl import signals
+from dacorl import signals, streams
 from dacorl.checkpoint import save_checkpoint
 from dacorl.loop import Callback, ContinualLoop
 from dacorl.tracking import Tracker
+from dacorl.tracking.episodes import period_episodes
 
 log = logging.getLogger("dacorl")
 
@@ -40,7 +41,11 @@ class RecordCallback(Callback):
 
     def on_test(self, loop, record, period_done):
         self.tracker.log("/test", record)
-        if period_done:
+        if period_done:  # what the agent does, for the viewer (its own stream: no result moves)
+            episodes = period_episodes(
+                loop, record, streams.learning(loop.s.seed, "episodes", record["period"]))
+            if episodes is not None:
+                self.tracker.log("/episodes", episodes)
             seq, p = loop.setup.tasks, record["period"]
             log.info("period %d/%d: context %d (true %d), K=%d, R_ave %.3f", p + 1,
                      seq.num_tasks, loop.state.context, seq.labels[p],

@@ -22,6 +22,7 @@ LEARNING: dict[str, int] = {
     "test_selection": 3,  # the exploration of the test (and unseen) tasks, once per run
     "tests": 4,  # evaluation episodes, one sub-stream per test: [seed, 4, k]
     "generalization": 5,  # the unseen tasks' evaluation at the end
+    "episodes": 6,  # the record's test episodes at each period's end: [seed, 6, period]
 }
 #: task-sequence streams: name -> n in default_rng([crc32(env name), tasks.seed, n])
 TASKS: dict[str, int] = {"sequence": 0, "unseen": 1, "permutation": 2}

@@ -215,7 +215,13 @@ def test_cells_carry_seeds_ci_paper_values_and_flags(tables_out):
     sel = rs[(rs.env == "navigation_type1") & (rs.method == "dacorl")
              & (rs.head_init == "nearest_head") & (rs.alpha == default_alpha["alpha"])]
     assert float(cell["mean"]) == pytest.approx(sel["R_bar_ave"].mean(), rel=1e-5)
-    assert float(cell["std"]) == pytest.approx(sel["R_bar_ave"].std(ddof=0), rel=1e-4)
+    assert float(cell["std"]) == pytest.approx(sel["R_bar_ave"].std(ddof=1), rel=1e-4)
+    # the interval is the Student t interval of the mean (analysis/stats.py)
+    from analysis.stats import t_interval
+
+    lo, hi = t_interval(sel["R_bar_ave"])
+    assert float(cell["ci95_low"]) == pytest.approx(lo, rel=1e-4)
+    assert float(cell["ci95_high"]) == pytest.approx(hi, rel=1e-4)
     md = (tables_out / "table1.md").read_text()
     assert "†" in md and PARTIAL in md and "-11.93 ± 0.43" in md
     # the best non-Oracle value of each column is bold, in Markdown and LaTeX
@@ -252,6 +258,8 @@ def test_table7_and_table3_agree_with_detection(tables_out, cache_dir):
     assert "decades" in md and "paper's grid" in md
     t3 = (tables_out / "table3.md").read_text()
     assert "| 8 |" in t3 and "K_T" in t3
+    # a row of its own for runs past the paper's rows; no run there reads "no runs"
+    assert "| ≥9 | no runs |" in t3 and "missing* | no runs" not in t3
 
 
 # -- detection --------------------------------------------------------------------------------
@@ -315,10 +323,10 @@ def test_cell_statistics():
                   ["c", "a", "x", "b"])
     assert c.values == (1.0, 2.0, 3.0) and c.seeds == (0, 1, 2) and c.partial == 1
     assert c.partial_paths == ("a",)
-    assert c.mean == 2.0 and c.std == pytest.approx(np.std([1, 2, 3]))
-    lo, hi = c.ci95()
-    assert 1.0 <= lo < 2.0 < hi <= 3.0 and c.ci95() == (lo, hi)  # fixed bootstrap seed
-    assert Cell((4.0,), (0,)).ci95() == (4.0, 4.0)
+    assert c.mean == 2.0 and c.std == pytest.approx(np.std([1, 2, 3], ddof=1))
+    lo, hi = c.ci95()  # the t interval: wider than the runs at n = 3
+    assert lo < 1.0 < 2.0 < 3.0 < hi and (lo + hi) / 2 == pytest.approx(2.0)
+    assert all(math.isnan(x) for x in Cell((4.0,), (0,)).ci95())  # one run: no interval
 
 
 def test_a_one_seed_cell_prints_n_not_a_zero_std():
@@ -327,15 +335,26 @@ def test_a_one_seed_cell_prints_n_not_a_zero_std():
     t = Table(2, "c", "l", "Task", [], [], {}, {}, "quick")
     assert _text(t, Cell((4.0,), (0,)), tex=False) == "4.00 (n=1)"
     assert _text(t, Cell((4.0,), (0,)), tex=True, bold=True) == "$\\mathbf{4.00}$ ($n{=}1$)"
-    assert _text(t, Cell((3.0, 5.0), (0, 1)), tex=False) == "4.00 ± 1.00"
+    assert _text(t, Cell((3.0, 5.0), (0, 1)), tex=False) == "4.00 ± 1.41"  # sample std
 
 
 def test_figures_are_written(tmp_path, cache_dir):
     out = tmp_path / "figs"
     assert analysis_main(["figures", "--runs", str(RUNS), "--out", str(out), "--cache",
                           str(cache_dir)]) == 0
-    for i in range(3, 11):
+    names = [f"fig{i}" for i in range(3, 11)] + ["performance_profile", "aggregate_intervals"]
+    for name in names:
         for ext in ("pdf", "png"):
-            p = out / f"fig{i}.{ext}"
+            p = out / f"{name}.{ext}"
             assert p.stat().st_size > 5000, p
     assert b"CreationDate" not in (out / "fig3.pdf").read_bytes()
+    # every caption says the protocol, the runs per curve with their seeds, and the tasks
+    captions = (out / "captions.md").read_text()
+    for name in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig9", "performance_profile",
+                 "aggregate_intervals"):
+        line = next(x for x in captions.splitlines() if x.startswith(f"- **{name}**"))
+        assert "protocol smoke" in line, name
+        if name not in ("fig5", "fig6"):  # the fixtures have no MuJoCo runs: "no runs"
+            assert "n=" in line and "seed" in line, name
+    assert "no runs" in next(x for x in captions.splitlines() if x.startswith("- **fig5**"))
+    assert "the first 3 of 50 tasks" in captions  # the fixtures run 3 of the 50

@@ -1,101 +1,201 @@
-"""The claim checks of analysis/claims.py: difference intervals and verdicts."""
+"""The claims ledger of analysis/claims.py: what it lists, how it decides, what it refuses."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.claims import build_claims, diff_ci, verdict
+from analysis.claims import (
+    FAMILIES,
+    build_ledger,
+    comparisons,
+    margins,
+    statements,
+    to_csv,
+    to_latex,
+    to_markdown,
+)
 from analysis.select import Context
+from analysis.table_model import load_paper_values
 
-
-def test_difference_interval_and_verdicts():
-    d, lo, hi = diff_ci([1.0, 2.0, 3.0], [10.0, 11.0, 12.0])
-    assert d == -9.0 and lo < d < hi < 0
-    assert verdict(lo, hi, -1.0) == "holds"
-    assert verdict(lo, hi, 1.0) == "opposite"
-    d, lo, hi = diff_ci([1.0, 5.0, 9.0], [4.0, 5.0, 6.0])
-    assert lo < 0 < hi and verdict(lo, hi, 1.0) == "unresolved"
-    d, lo, hi = diff_ci([1.0], [2.0, 3.0])  # one seed: no interval
-    assert d == -1.5 and math.isnan(lo) and verdict(lo, hi, 1.0) == "unresolved"
-    # the interval is the percentile bootstrap of the difference of resampled means
-    a, b = np.arange(5.0), np.arange(5.0) + 1
-    _, lo, hi = diff_ci(a, b)
-    assert -3.0 < lo < -1.0 < hi < 1.0
+PV = load_paper_values()
+DEFAULTS = {e: {"context": {"alpha": 0.5, "sigma": 0.1}, "tasks": {"seed": 0, "num_tasks": 50}}
+            for e in ("navigation_type1", "navigation_type2", "navigation_type3", "hopper",
+                      "halfcheetah", "ant")}
 
 
 def _runs(rows):
-    base = {"tasks_seed": 0, "protocol": "quick", "head_init": "nearest_head", "alpha": 0.5,
+    base = {"tasks_seed": 0, "protocol": "paper", "head_init": "nearest_head", "alpha": 0.5,
             "partial": False, "forgetting": 0.0, "initial_performance": 0.0,
-            "generalization": 0.0, "train_return_first100": 0.0, "num_contexts": 4}
+            "generalization": 0.0, "train_return_first100": 0.0, "num_contexts": 4,
+            "num_tasks": 50, "assignments": "0 1 2 3", "episodes_context_detection": 800.0,
+            "episodes_policy_learning": 800_000.0, "episodes_total": 800_800.0}
     return pd.DataFrame([{**base, **r} for r in rows])
 
 
-def test_claims_compare_dacorl_with_each_rival_on_the_main_runs():
+def _ledger(rows):
+    ctx = Context(runs=_runs(rows), defaults=DEFAULTS, intervals={})
+    s, c = build_ledger(ctx, PV)
+    return {r["sid"]: r for r in s}, c
+
+
+def _find(crows, family, env, a, b):
+    return next(r for r in crows if r["family"] == family and r["env"] == env
+                and {r["a"], r["b"]} == {a, b} and r["kind"] == "diff" and not r["margin"])
+
+
+def test_every_section_of_the_paper_has_its_statements():
+    sts = statements(PV)
+    sids = [s.sid for s in sts]
+    assert len(sids) == len(set(sids))
+    wheres = " ".join(s.where for s in sts)
+    for part in ("V-D", "V-E 1)", "V-E 2)", "V-E 3)", "V-E 4)", "V-E 5)", "App. C-A",
+                 "App. C-B", "App. C-C", "Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7",
+                 "Table III", "Table IV", "Table V", "Table VII", "Table VIII"):
+        assert part in wheres, part
+    cmps, cited = comparisons(sts)
+    assert len(cmps) == len(set(cmps)) and all(c.family in FAMILIES for c in cmps)
+    # the same comparison claimed by two statements is one row: "F(Naive) > F(LLIRL)" (C2)
+    # is "F(LLIRL) < F(Naive)" (C4)
+    naive_llirl = [c for c in cmps if c.family == "table6" and c.env == "hopper"
+                   and {c.a, c.b} == {"naive", "llirl"}]
+    assert len(naive_llirl) == 1 and {"C2", "C4"} <= set(cited[naive_llirl[0]])
+    # Fig. 7 as the paper states it: random head below random on Type III, above on I and II
+    fig7 = {(c.env, c.a, c.b): c.sign for c in cmps if c.family == "fig7"}
+    assert fig7[("navigation_type3", "random_head", "random")] == -1
+    assert fig7[("navigation_type1", "random_head", "random")] == 1
+
+
+def test_margins_are_the_gaps_the_paper_calls_comparable():
+    d = margins(PV)
+    assert d["navigation"] == pytest.approx(0.88)  # Type III: DaCoRL -19.58, Oracle -20.46
+    assert d["mujoco"] == pytest.approx(1.91)  # Ant: DaCoRL 52.18, Oracle 54.09
+    assert d["table3"] == pytest.approx(2.03)  # Type II: K_T 6-7 against 4
+
+
+def _nav(method, values, env="navigation_type1", **kw):
+    return [{"path": f"{method}{env}{s}{kw.get('protocol', '')}", "env": env,
+             "method": method, "seed": s, "R_bar_ave": v, **kw}
+            for s, v in enumerate(values)]
+
+
+def test_verdicts_come_from_paper_runs_with_welch_and_holm():
+    rows = _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9]) + \
+        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2]) + \
+        _nav("cdkd", [-12.2, -11.7, -12.5, -12.0, -11.6])
+    sts, crows = _ledger(rows)
+    naive = _find(crows, "table1", "navigation_type1", "dacorl", "naive")
+    assert naive["verdict"] == "holds" and naive["test"] == "Welch t"
+    assert naive["effect"] == pytest.approx(8.24) and naive["lo"] < 8.24 < naive["hi"]
+    assert naive["p_holm"] >= naive["p"]  # adjusted within its family
+    cdkd = _find(crows, "table1", "navigation_type1", "dacorl", "cdkd")
+    assert cdkd["verdict"] == "unresolved: not significant after Holm"
+    other = _find(crows, "table1", "navigation_type2", "dacorl", "naive")
+    assert other["verdict"] == "unresolved: no paper-protocol runs"
+    # N1 needs all twelve comparisons: some hold, none contradicted
+    assert sts["N1"]["verdict"].startswith("unresolved (1 of 12 hold)")
+    assert sts["C3"]["verdict"] == "unresolved: names no comparison to test"
+
+
+def test_a_contradiction_needs_the_other_side_after_holm():
+    rows = _nav("crlunsup_ewc", [-30.0, -30.5, -29.8, -30.2, -30.1]) + \
+        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2])
+    sts, crows = _ledger(rows)
+    r = _find(crows, "table1", "navigation_type1", "crlunsup_ewc", "naive")
+    assert r["verdict"] == "contradicted" and r["effect"] < 0
+    assert sts["N3"]["verdict"] == "contradicted (1 of 3)"
+    # the paper's own Table I has CRLUnsup below Naive on Type I too
+    assert r["paper_agrees"] == "no"
+
+
+def test_quick_runs_give_shapes_never_verdicts():
+    rows = _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9], protocol="quick") + \
+        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2], protocol="quick")
+    sts, crows = _ledger(rows)
+    r = _find(crows, "table1", "navigation_type1", "dacorl", "naive")
+    assert r["verdict"] == "unresolved: no paper-protocol runs"
+    assert r["shape_protocol"] == "quick" and r["shape"] == "same way"
+    assert r["shape_effect"] == pytest.approx(8.24)
+    assert all(not s["verdict"].startswith(("holds", "contradicted")) or s["sid"] == "A6"
+               for s in sts.values())
+
+
+def test_non_inferiority_uses_the_margin():
+    # DaCoRL 0.3 below its Oracle on Type III, tightly: within the 0.88 the paper calls "on a par"
+    env = "navigation_type3"
+    rows = _nav("dacorl", [-20.3, -20.35, -20.25, -20.3, -20.32], env) + \
+        _nav("oracle", [-20.0, -20.05, -19.95, -20.0, -20.02], env)
+    _, crows = _ledger(rows)
+    par = next(r for r in crows if r["family"] == "table1" and r["env"] == env
+               and r["b"] == "oracle" and r["margin"])
+    assert par["claim"] == "DaCoRL ≥ DaCoRL (Oracle) - 0.88"
+    assert par["effect"] == pytest.approx(-0.3, abs=0.01) and par["verdict"] == "holds"
+
+
+def test_head_inits_are_paired_by_seed_when_the_contexts_agree():
+    rows = []
+    for s in range(4):
+        base = -40.0 + 3 * s  # a seed effect that pairing removes
+        for h, off in (("nearest_head", 0.5), ("random_head", 0.0), ("random", -3.0)):
+            rows.append({"path": f"{h}{s}", "env": "navigation_type1", "method": "dacorl",
+                         "seed": s, "head_init": h, "R_bar_ave": -20.0,
+                         "train_return_first100": base + off * (1 + 0.1 * s),
+                         "assignments": f"0 1 2 {s}"})
+    _, crows = _ledger(rows)
+    r = _find(crows, "fig7", "navigation_type1", "nearest_head", "random_head")
+    assert r["test"].startswith("paired t") and r["verdict"] == "holds"
+    # different contexts for one seed: no pairing
+    rows[0]["assignments"] = "0 0 0 0"
+    _, crows = _ledger(rows)
+    r = _find(crows, "fig7", "navigation_type1", "nearest_head", "random_head")
+    assert r["test"] == "Welch t" and "contexts differ" in r["note"]
+
+
+def test_table3_groups_are_exact_and_count_one_run_per_seed_and_assignment():
     rows = []
     for s in range(3):
-        rows.append({"path": f"d{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
-                     "R_bar_ave": -10.0 - s * 0.1})
-        rows.append({"path": f"n{s}", "env": "navigation_type1", "method": "naive", "seed": s,
-                     "R_bar_ave": -20.0 - s * 0.1})
-        rows.append({"path": f"o{s}", "env": "navigation_type1", "method": "oracle",
-                     "seed": s, "R_bar_ave": -5.0 - s * 0.1})
-    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
-    ctx = Context(runs=_runs(rows), defaults=defaults, intervals={})
-    pv = {"table1": {"dacorl": {"navigation_type1": [-11.93, 0.43]},
-                     "naive": {"navigation_type1": [-20.44, 1.07]},
-                     "oracle": {"navigation_type1": [-12.79, 0.26]}}}
-    got = {(r["metric"], r["env"], r["b"]): r for r in build_claims(ctx, pv)}
-    naive = got[("R_bar_ave", "navigation_type1", "naive")]
-    assert naive["diff"] == pytest.approx(10.0)
-    assert naive["verdict"] == "holds" and naive["n_a"] == 3
-    assert naive["paper_diff"] == pytest.approx(-11.93 + 20.44)
-    oracle = got[("R_bar_ave", "navigation_type1", "oracle")]
-    assert oracle["verdict"] == "opposite"  # the paper has DaCoRL above its Oracle
-    assert got[("R_bar_ave", "navigation_type2", "naive")]["verdict"] == "missing"
+        rows.append({"path": f"k4{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
+                     "alpha": 0.5, "num_contexts": 4, "R_bar_ave": -15.0 - s / 10,
+                     "assignments": f"0 1 2 3 {s}"})
+        # the same assignment at another alpha, a hair apart: the same experiment
+        rows.append({"path": f"k4b{s}", "env": "navigation_type1", "method": "dacorl",
+                     "seed": s, "alpha": 0.6, "num_contexts": 4, "R_bar_ave": -15.01 - s / 10,
+                     "assignments": f"0 1 2 3 {s}"})
+        rows.append({"path": f"k6{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
+                     "alpha": 0.8, "num_contexts": 6, "R_bar_ave": -15.5,
+                     "assignments": f"0 1 2 3 4 5 {s}"})
+        rows.append({"path": f"k12{s}", "env": "navigation_type1", "method": "dacorl",
+                     "seed": s, "alpha": 0.9, "num_contexts": 12, "R_bar_ave": -40.0,
+                     "assignments": f"0 1 2 3 4 5 6 7 8 9 10 11 {s}"})
+    ctx = Context(runs=_runs(rows), defaults=DEFAULTS, intervals={})
+    runs, _ = ctx.contexts_runs(["navigation_type1"])
+    assert sorted(runs["path"]) == sorted(f"k{k}{s}" for k in (4, 6, 12) for s in range(3))
+    _, crows = build_ledger(ctx, PV)
+    beyond = next(r for r in crows if r["family"] == "table3" and r["a"] == "K_T 5-8"
+                  and r["sign"] == 1)
+    # the K_T 12 runs are not in 5-8: -15.5 against -15.1, not dragged down to -40
+    assert beyond["n_a"] == 3 and beyond["effect"] == pytest.approx(-0.4)
 
 
-def test_table3_claims_group_runs_by_the_k_they_ended_with():
-    rows = []
-    for s in range(3):  # K_T 1 at a small alpha, 4 at the default, 6 and 7 pooled as "5-8"
-        rows.append({"path": f"k1{s}", "env": "navigation_type1", "method": "dacorl",
-                     "seed": s, "alpha": 0.0, "num_contexts": 1, "R_bar_ave": -30.0 - s})
-        rows.append({"path": f"k4{s}", "env": "navigation_type1", "method": "dacorl",
-                     "seed": s, "alpha": 0.5, "num_contexts": 4, "R_bar_ave": -15.0 - s / 100})
-        rows.append({"path": f"k6{s}", "env": "navigation_type1", "method": "dacorl",
-                     "seed": s, "alpha": 0.8, "num_contexts": 6 + s % 2,
-                     "R_bar_ave": -15.5 - s / 100})
-    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
-    ctx = Context(runs=_runs(rows), defaults=defaults, intervals={})
-    pv = {"table3": {"1": {"navigation_type1": [-22.86, 1.1]},
-                     "4": {"navigation_type1": [-12.89, 0.3]},
-                     "5": {"navigation_type1": [-11.93, 0.43]},
-                     "8": {"navigation_type1": [-11.48, 0.19]}}}
-    got = {(r["env"], r["a"], r["b"]): r for r in build_claims(ctx, pv)
-           if r["claim"].endswith("(Table III)")}
-    rise = got[("navigation_type1", "K_T 4", "K_T 1")]
-    assert rise["diff"] == pytest.approx(15.99) and rise["verdict"] == "holds"
-    assert rise["paper_diff"] == pytest.approx(-12.89 + 22.86)
-    beyond = got[("navigation_type1", "K_T 5-8", "K_T 4")]
-    assert beyond["n_a"] == 3 and beyond["diff"] == pytest.approx(-0.5)
-    # the paper's 5-8 is the mean of its printed rows above 4 (here 5 and 8)
-    assert beyond["paper_diff"] == pytest.approx((-11.93 - 11.48) / 2 + 12.89)
-    assert beyond["verdict"] == "opposite"  # ours is below K_T 4 on every resample
-    assert got[("navigation_type1", "K_T 4", "K_T 2")]["verdict"] == "missing"
+def test_alpha_insensitivity_is_read_off_detection_alone():
+    iv = {"navigation_type1": {"0": {"4": [1e-7, 1e-4], "5": [2e-4, 8e-4]},
+                               "1": {"4": [2e-6, 2e-4], "5": [9e-4, 1e-3]}}}
+    ctx = Context(runs=_runs([]), defaults=DEFAULTS, intervals=iv)
+    _, crows = build_ledger(ctx, PV)
+    got = {r["a"]: r for r in crows if r["family"] == "table7" and r["env"] == "navigation_type1"}
+    assert got["K_T 4"]["verdict"] == "holds"
+    assert got["K_T 4"]["effect"] == pytest.approx(math.log10(50))  # [2e-6, 1e-4] on both
+    assert got["K_T 5"]["verdict"] == "contradicted"  # the seeds' ranges do not overlap
 
 
-def test_alphas_that_formed_the_same_contexts_count_once():
-    # seed 0 at three alphas that all ended with K_T 8 and the same result: one experiment
-    rows = [{"path": f"a{a}", "env": "navigation_type1", "method": "dacorl", "seed": 0,
-             "alpha": a, "num_contexts": 8, "R_bar_ave": -17.82} for a in (0.804, 0.772, 0.778)]
-    rows.append({"path": "b", "env": "navigation_type1", "method": "dacorl", "seed": 1,
-                 "alpha": 0.772, "num_contexts": 8, "R_bar_ave": -17.82})  # another seed
-    rows.append({"path": "c", "env": "navigation_type1", "method": "dacorl", "seed": 0,
-                 "alpha": 0.9, "num_contexts": 8, "R_bar_ave": -18.0})  # other contexts
-    defaults = {"navigation_type1": {"context": {"alpha": 0.5}, "tasks": {"seed": 0}}}
-    runs, _ = Context(runs=_runs(rows), defaults=defaults, intervals={}).contexts_runs(
-        ["navigation_type1"])
-    assert sorted(runs["path"]) == ["a0.772", "b", "c"]
+def test_ledger_files_are_written_and_consistent():
+    rows = _nav("dacorl", [-12.0, -12.3]) + _nav("naive", [-20.0, -21.0])
+    ctx = Context(runs=_runs(rows), defaults=DEFAULTS, intervals={})
+    s, c = build_ledger(ctx, PV)
+    md, cs, tex = to_markdown(s, c, ctx, PV), to_csv(s, c), to_latex(s, c, ctx)
+    assert md.count("\n| c") == len(c) and all(f"| {r['sid']} |" in md for r in s)
+    assert len(cs.strip().splitlines()) == len(c) + 1
+    assert "\\begin{longtable}" in tex and "\\_" not in tex.split("\\begin")[0]
+    assert not math.isnan(c[0]["effect"])

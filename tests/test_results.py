@@ -270,3 +270,43 @@ def test_the_faithful_quick_tables_regenerate_byte_for_byte(cache_dir, tmp_path)
     names = _files(stored / "tables")
     _, mismatch, errors = filecmp.cmpfiles(out, stored / "tables", names, shallow=False)
     assert _files(out) == names and not mismatch and not errors, mismatch
+
+
+#: what may carry a digit outside the quoted blocks: names, not results (figure, equation and
+#: issue numbers, the ledger's statement ids, K_T groups)
+_NAMES = (r"Figs?\. \d+", r"Eqs?\. \d+", r"issue \d+", r"\b[NMAC]\d+(-[NMAC]?\d+)?\b",
+          r"\bc\d+\b", r"K_T \d+(-\d+)?", r"\b[Tt]est_\w+")
+
+
+def test_every_number_of_the_report_is_a_quote():
+    """Outside the quoted tables (checked byte for byte by report --check), REPORT.md states
+    no number: no sentence can say what no table backs."""
+    import re
+
+    from analysis.report import _BLOCK, REPORT
+
+    text = _BLOCK.sub("", REPORT.read_text())
+    text = re.sub(r"```.*?```", "", text, flags=re.S)  # commands
+    text = re.sub(r"`[^`]*`", "", text)  # paths, commands, config keys
+    for pat in _NAMES:
+        text = re.sub(pat, "", text)
+    lines = [x for x in text.splitlines() if re.search(r"\d", x)]
+    assert not lines, lines
+    # it quotes the ledger, the aggregates and where the runs came from
+    names = {m.group("name") for m in _BLOCK.finditer(REPORT.read_text())}
+    assert {"tables/claims_summary.md", "tables/aggregate.md", "tables/provenance.md",
+            "tables/table3.md", "tables/table8.md", "figures/captions.md"} <= names
+    for name in names:
+        assert (PUBLISHED / name).is_file(), name
+
+
+def test_the_published_ledger_gives_verdicts_only_from_paper_runs():
+    import csv
+
+    with open(PUBLISHED / "tables" / "claims.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) > 200
+    decided = [r for r in rows if r["verdict"] in ("holds", "contradicted")]
+    # the published runs are quick: only context detection alone (no training) decides
+    assert decided and {r["family"] for r in decided} == {"table7"}
+    assert all(r["shape_protocol"] == "quick" for r in rows)

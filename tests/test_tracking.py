@@ -37,6 +37,21 @@ def _rrd_series(path: Path, entity: str):
     return df["iteration"].tolist(), [list(v) for v in df[col]]
 
 
+def _rrd_image(path: Path, entity: str, dtype) -> np.ndarray:
+    """The latest image (DepthImage or SegmentationImage) of an entity, as an array."""
+    from rerun.chunk import RrdReader
+
+    for c in RrdReader(path).stream():
+        if c.entity_path != entity:
+            continue
+        rb = c.to_record_batch()
+        kind = next(n.split(":")[0] for n in rb.schema.names if n.endswith(":buffer"))
+        fmt = rb.column(f"{kind}:format").to_pylist()[-1][0]
+        buf = bytes(rb.column(f"{kind}:buffer").to_pylist()[-1][0])
+        return np.frombuffer(buf, dtype=dtype).reshape(fmt["height"], fmt["width"])
+    raise KeyError(entity)
+
+
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("smoke")
@@ -65,9 +80,14 @@ def test_rrd_has_blueprint_name_and_config(smoke_run):
     assert r.blueprints(), "no default blueprint saved in the file"
     text = r.stream().collect().summary()
     for entity in ("/__properties/config", "/__properties/versions", "/train/return",
-                   "/train/loss/rl", "/test/returns", "/test/per_task", "/context/K",
-                   "/context/map/tasks", "/context/map/centroids", "/events", "/logs/dacorl"):
+                   "/train/loss/rl", "/test/returns", "/test/heatmap/returns",
+                   "/test/heatmap/heads", "/test/transfer/matrix", "/context/K", "/context/ari",
+                   "/context/posterior/bars", "/context/legend", "/context/map/tasks",
+                   "/context/map/centroids", "/behaviour/goal", "/events", "/logs/dacorl",
+                   "/run/summary"):
         assert entity in text, entity
+    for gone in ("/test/per_task", "/context/period", "/context/assigned", "/context/true"):
+        assert gone not in text, gone
     assert "'seed'" in text and "'tracking.rerun'" in text  # config keys as properties
 
 
@@ -77,9 +97,15 @@ def test_mcap_reads_back_same_values(smoke_run):
     assert [r["R_ave"] for r in topics["/test"]] == summary["R_ave"]
     assert topics["/summary"][0]["R_bar_ave"] == summary["R_bar_ave"]
     assert {"config", "versions", "git", "tasks"} <= set(meta)
-    # the per-task returns agree between the two files
-    _, per_task = _rrd_series(smoke_run / "run.rrd", "/test/per_task")
-    assert per_task == [r["returns"] for r in topics["/test"]]
+    # the per-task returns agree between the two files: the tasks x tests heatmap (float16)
+    heat = _rrd_image(smoke_run / "run.rrd", "/test/heatmap/returns", np.float16)
+    np.testing.assert_allclose(heat, np.array([r["returns"] for r in topics["/test"]]).T,
+                               rtol=2e-3, atol=2e-2)
+    # K_t and the ARI so far: the summary's at the end
+    _, k = _rrd_series(smoke_run / "run.rrd", "/context/K")
+    _, ari = _rrd_series(smoke_run / "run.rrd", "/context/ari")
+    assert k[-1][0] == summary["num_contexts"]
+    assert ari[-1][0] == pytest.approx(summary["ari"])
     _, train = _rrd_series(smoke_run / "run.rrd", "/train/return")
     assert [v[0] for v in train] == [r["train_return"] for r in topics["/train"]]
 

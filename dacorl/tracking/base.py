@@ -51,6 +51,19 @@ TOPICS: dict[str, dict] = {
         "properties": {"global_iteration": {"type": "integer"}, "kind": {"type": "string"},
                        "text": {"type": "string"}},
     },
+    "/episodes": {
+        "title": "test episodes at the end of a period (navigation: 2-D paths)",
+        "properties": {
+            "global_iteration": {"type": "integer"}, "period": {"type": "integer"},
+            "task": {"type": "integer"},
+            "policy_keys": {"type": "array", "items": {"type": "integer"}},
+            "returns": {"type": "array", "items": {"type": "number"}},
+            "paths": {"type": "array", "items": {"type": "array"}},
+            "start": {"type": "array", "items": {"type": "number"}},
+            "goal": {"type": "array", "items": {"type": "number"}},
+            "puddles": {"type": "array", "items": {"type": "array"}},
+        },
+    },
     "/summary": {"title": "the run's summary.json, written once at the end",
                  "properties": {}},
 }

@@ -2,19 +2,19 @@
 
 One ``rr.RecordingStream`` per run (never the global one: several runs may share a process),
 named after env, method and seed, with the resolved config as recording properties. Two
-timelines: ``iteration`` (the global policy iteration, a sequence) and ``wall_time``.
+timelines: ``iteration`` (the global policy iteration, a sequence) and ``wall_time``. The layout
+saved in the file is :func:`dacorl.tracking.rerun_blueprint.run_blueprint`.
 
-Entity paths (the default blueprint saved in the file lays them out):
+Entity paths: ``metrics/`` (each test), ``train/`` (each iteration, sent as columns at each
+flush), ``test/`` (the latest test's bars, the tasks x tests heatmaps and the transfer matrix:
+:class:`~dacorl.tracking.rerun_draw.Heatmaps`), ``context/`` (K_t, the ARI so far, the
+posterior, the map and a legend: :class:`~dacorl.tracking.rerun_draw.Contexts`), ``behaviour/``
+(navigation: the period's task and the paths of ``/episodes`` records), ``events``,
+``logs/dacorl``, ``run/config``, ``run/summary``; the root's ``AnnotationContext`` names and
+colours context k ``c<k>``. The table is in docs/record.md.
 
-- ``metrics/R_ave``, ``metrics/R_bar_ave``, ``metrics/forgetting``: at each test
-- ``train/return``, ``train/loss/<name>`` (every ``loss_<name>`` key), ``train/grad_norm``
-- ``context/period``, ``context/K``, ``context/assigned``, ``context/true``,
-  ``context/posterior`` (bar chart): at each period start
-- ``test/returns`` (bar chart, one bar per task) and ``test/per_task`` (one line per task)
-- ``context/map/tasks``, ``context/map/centroids``, ``context/map/current``,
-  ``context/map/all_tasks``: 2-D points coloured by assigned context
-- ``events``: period starts, new contexts, ``/event`` records; ``logs/dacorl``: log lines
-- ``run/config``, ``run/summary``: text documents
+A finished run's file is compacted when the sink closes (:mod:`dacorl.tracking.rrd_compact`);
+a killed run's file is what the flushes (one per test) wrote.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from __future__ import annotations
 import json
 import logging
 import os
-import shutil
 import sys
 import time
+from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
@@ -33,85 +33,29 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from dacorl.tracking.base import Sink
+from dacorl.tracking.rerun_blueprint import run_blueprint
+from dacorl.tracking.rerun_draw import Behaviour, Contexts, Heatmaps
+from dacorl.tracking.rerun_logs import LogHandler, flatten
+from dacorl.tracking.rerun_style import ANNOTATED, context_annotation, up
+from dacorl.tracking.rrd_compact import compact_rrd, rerun_cli
+
+__all__ = ["RerunSink", "default_blueprint", "rerun_cli"]
 
 log = logging.getLogger("dacorl")
 
 APPLICATION_ID = "dacorl"
 VIEWER_PORT = 9876  # rerun's default: `rerun` started by hand listens there too
 LIVE_FLUSH_TIMEOUT_S = 2.0
+#: Writing a file only, chunks are cut at the flushes (one per test), not every 200 ms: fewer,
+#: larger chunks (a live viewer keeps rerun's default tick)
+FILE_BATCHER = dict(flush_tick=timedelta(seconds=3600), flush_num_bytes=8 << 20)
 #: /train keys that index the record rather than measure something
 _TRAIN_IDS = {"global_iteration", "period", "iteration", "context", "wall_time_s"}
-_LEVELS = {"WARNING": "WARN", "CRITICAL": "CRITICAL", "ERROR": "ERROR", "INFO": "INFO",
-           "DEBUG": "DEBUG"}
 
 
-def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
-    """Dotted keys -> plain values; lists become JSON text so one key holds one value."""
-    out: dict[str, Any] = {}
-    if isinstance(d, dict):
-        for k, v in d.items():
-            out.update(_flatten(v, f"{prefix}{k}."))
-        return out
-    key = prefix[:-1]
-    if isinstance(d, bool | int | float | str):
-        out[key] = d
-    else:
-        out[key] = json.dumps(d, default=str)
-    return out
-
-
-def _pca2(x: np.ndarray, extra: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-    """Project rows of ``x`` (and ``extra``, in the same space) on the first two principal
-    components of ``x``. Signs are fixed so the picture does not flip from period to period."""
-    d = x.shape[1]
-    if d <= 2:
-        pad = lambda a: np.pad(a, ((0, 0), (0, 2 - d)))  # noqa: E731
-        return pad(x), None if extra is None else pad(extra)
-    mu = x.mean(axis=0)
-    # full_matrices: two components exist even for one or two tasks
-    _, _, vt = np.linalg.svd(x - mu, full_matrices=True)
-    w = vt[:2].T
-    w *= np.sign(w[np.abs(w).argmax(axis=0), [0, 1]])
-    return (x - mu) @ w, None if extra is None else (extra - mu) @ w
-
-
-def default_blueprint(map_title: str) -> rrb.Blueprint:
-    """The layout ``rerun run.rrd`` opens with."""
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(
-                rrb.TimeSeriesView(name="Test return: R_ave, running R-bar_ave",
-                                   origin="/metrics",
-                                   contents=["/metrics/R_ave", "/metrics/R_bar_ave"]),
-                rrb.TimeSeriesView(name="Forgetting so far", origin="/metrics/forgetting"),
-                rrb.TimeSeriesView(name="Training return", origin="/train/return"),
-                rrb.TimeSeriesView(name="Losses", origin="/train",
-                                   contents=["/train/loss/**", "/train/grad_norm"]),
-            ),
-            rrb.Horizontal(
-                rrb.BarChartView(name="Per-task test returns (latest test)",
-                                 origin="/test/returns"),
-                rrb.TimeSeriesView(name="Per-task test returns", origin="/test/per_task"),
-                rrb.TimeSeriesView(name="Period, K_t, context", origin="/context",
-                                   contents=["/context/period", "/context/K",
-                                             "/context/assigned", "/context/true"]),
-            ),
-            rrb.Horizontal(
-                rrb.Spatial2DView(name=map_title, origin="/context/map"),
-                rrb.BarChartView(name="Context posterior", origin="/context/posterior"),
-                rrb.Tabs(
-                    rrb.TextLogView(name="Events", origin="/events"),
-                    rrb.TextLogView(name="Log", origin="/logs"),
-                    rrb.TextDocumentView(name="Summary", origin="/run/summary"),
-                    rrb.TextDocumentView(name="Config", origin="/run/config"),
-                ),
-                column_shares=[2, 1, 2],
-            ),
-            row_shares=[1, 1, 1.3],
-        ),
-        rrb.TimePanel(timeline="iteration"),
-        collapse_panels=False,
-    )
+def default_blueprint(map_title: str, **kw) -> rrb.Blueprint:
+    """The layout ``rerun run.rrd`` opens with (:func:`run_blueprint`)."""
+    return run_blueprint(map_title, **kw)
 
 
 def _has_display() -> bool:
@@ -120,51 +64,50 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-class _LogHandler(logging.Handler):
-    """Forwards log lines into this run's recording (rerun's own handler logs to whichever
-    recording is the thread's default, which is not this one)."""
-
-    def __init__(self, sink: RerunSink):
-        super().__init__(level=logging.INFO)
-        self.sink = sink
-
-    def emit(self, record: logging.LogRecord) -> None:
-        try:
-            s = self.sink
-            s._set_time(s._gi, time.time_ns())
-            s.rec.log(f"logs/{record.name.replace('.', '/')}",
-                      rr.TextLog(record.getMessage(),
-                                 level=_LEVELS.get(record.levelname, record.levelname)))
-        except Exception:  # noqa: BLE001 - logging must never take the run down
-            self.handleError(record)
-
-
 class RerunSink(Sink):
-    """Writes ``path`` (a ``.rrd``); with ``spawn`` also streams to a live viewer."""
+    """Writes ``path`` (a ``.rrd``); with ``spawn`` also streams to a live viewer.
+
+    ``num_tasks`` and ``eval_every`` frame the heatmaps (optional); ``nav_type`` (navigation)
+    turns on the behaviour view; ``compact``: compact the file when the sink closes."""
 
     def __init__(self, path: str | os.PathLike, *, name: str, iterations_per_task: int,
                  properties: dict[str, Any] | None = None, map_space: str = "feature",
-                 spawn: bool = False, logger: logging.Logger | None = log):
+                 spawn: bool = False, logger: logging.Logger | None = log,
+                 num_tasks: int | None = None, eval_every: int | None = None,
+                 nav_type: int | None = None, compact: bool = True):
         self.path = Path(path)
         self.ipt = int(iterations_per_task)
         self.map_space = map_space  # "feature": PCA of features; "task_params": the goals
-        self.rec = rr.RecordingStream(APPLICATION_ID)
+        self.compact = compact
+        tpp = self.ipt // int(eval_every) if eval_every else None
+        live = spawn and _has_display()
+        batcher = None if live else rr.ChunkBatcherConfig(**FILE_BATCHER)
+        self.rec = rr.RecordingStream(APPLICATION_ID, batcher_config=batcher)
         title = ("Contexts: task goals" if map_space == "task_params"
                  else "Contexts: features (PC1, PC2)")
-        self._open(default_blueprint(title), spawn)
+        self._open(run_blueprint(title, num_tasks=num_tasks, behaviour=nav_type is not None),
+                   spawn)
         # our own timelines only: log_tick/log_time would duplicate wall_time in every row
         self.rec.set_log_tick_enabled(False)
         self.rec.set_log_time_enabled(False)
         self.rec.send_recording_name(name)
         if properties:
-            self.rec.send_property("config", rr.AnyValues(**_flatten(properties)))
+            self.rec.send_property("config", rr.AnyValues(**flatten(properties)))
+        self.rec.log("/", context_annotation(), static=True)
+        self._annotated = ANNOTATED
         self._viewer_ok = True
         self._gi = 0
-        self._tasks: list[tuple[np.ndarray, int]] = []  # per period: map position, context
-        self._n_tasks_named = 0
+        self._train_cols: dict[str, tuple[list, list, list]] = {}
         self._closed = False
+        self._heat = Heatmaps(self.rec, tpp, num_tasks)
+        self._ctx = Contexts(self.rec, map_space)
+        self._behaviour = Behaviour(self.rec, nav_type) if nav_type is not None else None
+        self._set_time(0, time.time_ns())
+        self.rec.log("run/summary", rr.TextDocument(
+            f"**{name}**: running. The summary appears here when the run finishes.",
+            media_type="text/markdown"))
         self._logger = logger
-        self._handler = _LogHandler(self)
+        self._handler = LogHandler(self)
         if logger is not None:
             logger.addHandler(self._handler)
 
@@ -177,11 +120,17 @@ class RerunSink(Sink):
             props = OmegaConf.to_container(cfg, resolve=True)
         except Exception:  # noqa: BLE001 - an unresolvable interpolation still gets recorded
             props = OmegaConf.to_container(cfg, resolve=False)
-        nav1 = cfg.env.get("family") == "navigation" and cfg.env.get("nav_type") == 1
+        nav = cfg.env.get("family") == "navigation"
+        nav1 = nav and cfg.env.get("nav_type") == 1
+        tasks = cfg.get("tasks")
         return cls(path, name=f"{cfg.env.name} {cfg.method.name} seed{cfg.seed}",
                    iterations_per_task=cfg.protocol.iterations_per_task, properties=props,
                    map_space="task_params" if nav1 else "feature",
-                   spawn=bool(cfg.tracking.get("rerun_spawn", False)))
+                   spawn=bool(cfg.tracking.get("rerun_spawn", False)),
+                   num_tasks=int(tasks.num_tasks) if tasks is not None else None,
+                   eval_every=int(cfg.protocol.eval_every),
+                   nav_type=int(cfg.env.nav_type) if nav else None,
+                   compact=bool(cfg.tracking.get("rerun_compact", True)))
 
     def _open(self, blueprint: rrb.Blueprint, spawn: bool) -> None:
         self._live = False
@@ -220,7 +169,7 @@ class RerunSink(Sink):
             p = np.asarray(json.loads(data["params"]), dtype=float)
             if p.ndim == 2 and p.shape[1] == 2:
                 self.rec.log("context/map/all_tasks",
-                             rr.Points2D(p, radii=0.01, colors=[160, 160, 160, 120]),
+                             rr.Points2D(up(p), radii=0.006, colors=[160, 160, 160, 120]),
                              static=True)
         else:
             self.rec.send_property(name, rr.AnyValues(**{k: str(v) for k, v in data.items()}))
@@ -232,6 +181,8 @@ class RerunSink(Sink):
             self._test(record, time_ns)
         elif topic == "/period":
             self._period(record, time_ns)
+        elif topic == "/episodes":
+            self._episodes(record, time_ns)
         elif topic == "/event":
             self._gi = int(record.get("global_iteration", self._gi))
             self._set_time(self._gi, time_ns)
@@ -240,18 +191,31 @@ class RerunSink(Sink):
             self._summary(record, time_ns)
 
     def _train(self, r: dict, time_ns: int) -> None:
+        """Buffered: one column per entity is sent at the next flush (a log call per value
+        was most of the sink's cost); the flushed file holds the same rows."""
         self._gi = int(r["global_iteration"])
-        self._set_time(self._gi, time_ns)
-        log_ = self.rec.log
         for k, v in r.items():
             if k in _TRAIN_IDS or not isinstance(v, int | float) or isinstance(v, bool):
                 continue
             if k == "train_return":
-                log_("train/return", rr.Scalars(v))
+                path = "train/return"
             elif k.startswith("loss_"):
-                log_(f"train/loss/{k[5:]}", rr.Scalars(v))
+                path = f"train/loss/{k[5:]}"
             else:
-                log_(f"train/{k}", rr.Scalars(v))
+                path = f"train/{k}"
+            col = self._train_cols.setdefault(path, ([], [], []))
+            col[0].append(self._gi)
+            col[1].append(time_ns)
+            col[2].append(float(v))
+
+    def _send_train(self) -> None:
+        for path, (its, ts, vals) in self._train_cols.items():
+            self.rec.send_columns(
+                path, indexes=[rr.TimeColumn("iteration", sequence=its),
+                               rr.TimeColumn("wall_time",
+                                             timestamp=np.array(ts, dtype="datetime64[ns]"))],
+                columns=rr.Scalars.columns(scalars=vals))
+        self._train_cols = {}
 
     def _test(self, r: dict, time_ns: int) -> None:
         self._gi = int(r["global_iteration"])
@@ -260,79 +224,49 @@ class RerunSink(Sink):
         self.rec.log("metrics/R_bar_ave", rr.Scalars(r["R_bar_ave"]))
         if r.get("forgetting") is not None:
             self.rec.log("metrics/forgetting", rr.Scalars(r["forgetting"]))
-        returns = np.asarray(r["returns"], dtype=np.float64)
-        if len(returns) != self._n_tasks_named:
-            self._n_tasks_named = len(returns)
-            self.rec.log("test/per_task",
-                         rr.SeriesLines(names=[f"task {i}" for i in range(len(returns))]),
-                         static=True)
+        returns = np.asarray(r["returns"], dtype=np.float32)
         self.rec.log("test/returns", rr.BarChart(returns))
-        self.rec.log("test/per_task", rr.Scalars(returns))
+        keys = r.get("policy_keys")
+        if keys is not None and len(keys) and int(np.max(keys)) >= self._annotated:
+            self._annotated = 2 * int(np.max(keys)) + 1
+            self.rec.log("/", context_annotation(self._annotated), static=True)
+        self._heat.test(r, self.ipt)
 
     def _period(self, r: dict, time_ns: int) -> None:
         p, z = int(r["period"]), int(r["context"])
         self._gi = p * self.ipt
         self._set_time(self._gi, time_ns)
         k = int(r.get("num_contexts", z + 1))
-        self.rec.log("context/period", rr.Scalars(p))
-        self.rec.log("context/K", rr.Scalars(k))
-        self.rec.log("context/assigned", rr.Scalars(z))
-        if r.get("true_context") is not None:
-            self.rec.log("context/true", rr.Scalars(int(r["true_context"])))
-        if r.get("posterior"):
-            self.rec.log("context/posterior", rr.BarChart(np.asarray(r["posterior"], float)))
+        if k > self._annotated:
+            self._annotated = 2 * k
+            self.rec.log("/", context_annotation(self._annotated), static=True)
         truth = f" (true {r['true_context']})" if r.get("true_context") is not None else ""
         self._event(f"period {p} starts: context {z}{truth}, K={k}")
         if r.get("new_context"):
             self._event(f"new context {z} at period {p} (K={k})", "WARN")
-        self._context_map(r, p, z)
+        self._ctx.period(r, p, z)
+        if self._behaviour is not None:
+            self._behaviour.period_start(r.get("task_params"), p)
 
-    def _context_map(self, r: dict, p: int, z: int) -> None:
-        feature, params = r.get("feature"), r.get("task_params")
-        use_params = self.map_space == "task_params" or feature is None
-        point = params if use_params else feature
-        if point is None:
-            return
-        self._tasks.append((np.asarray(point, dtype=float).ravel(), z))
-        if len({len(x) for x, _ in self._tasks}) > 1:  # the space changed: start over
-            self._tasks = self._tasks[-1:]
-        x = np.stack([t for t, _ in self._tasks])
-        ctx = np.array([c for _, c in self._tasks])
-        cents = None
-        if use_params:  # centroids in goal space: the mean goal of each context's tasks
-            ks = sorted(set(ctx.tolist()))
-            cents_ids = np.array(ks)
-            cents = np.stack([x[ctx == k].mean(axis=0) for k in ks])
-        elif r.get("centroids"):
-            cents = np.asarray(r["centroids"], dtype=float)
-            cents_ids = np.arange(len(cents))
-            if cents.ndim != 2 or cents.shape[1] != x.shape[1]:
-                cents = None
-        if use_params and x.shape[1] == 2:
-            pos, cpos = x, cents
-        else:
-            pos, cpos = _pca2(x, cents)
-        self.rec.log("context/map/tasks",
-                     rr.Points2D(pos, class_ids=ctx, radii=0.02,
-                                 labels=[f"T{i}: c{c}" for i, c in enumerate(ctx)]))
-        self.rec.log("context/map/current",
-                     rr.Points2D(pos[-1:], class_ids=ctx[-1:], radii=0.04,
-                                 labels=[f"period {p}: c{z}"]))
-        if cpos is not None:
-            self.rec.log("context/map/centroids",
-                         rr.Points2D(cpos, class_ids=cents_ids, radii=0.035,
-                                     labels=[f"c{k}" for k in cents_ids]))
+    def _episodes(self, r: dict, time_ns: int) -> None:
+        """Test episodes at a period's end: navigation paths now. The hook for rendered
+        episodes (MuJoCo: ``frames`` of ``render_mode="rgb_array"``) goes here too."""
+        self._gi = int(r.get("global_iteration", self._gi))
+        self._set_time(self._gi, time_ns)
+        if self._behaviour is not None and r.get("paths"):
+            self._behaviour.episodes(r)
 
     def _summary(self, s: dict, time_ns: int) -> None:
         self._gi = int(s.get("iterations", self._gi))
         self._set_time(self._gi, time_ns)
+        self._heat.heatmap()  # every test, if the last period did not log them
 
         def fmt(v):
             return f"{v:.4g}" if isinstance(v, float) else str(v)
 
         keys = ("env", "method", "seed", "protocol", "R_bar_ave", "forgetting",
                 "initial_performance", "generalization", "num_contexts", "ari", "iterations",
-                "wall_time_s")
+                "env_steps", "wall_time_s")
         rows = "\n".join(f"| {k} | {fmt(s[k])} |" for k in keys if k in s)
         self.rec.log("run/summary",
                      rr.TextDocument(f"| key | value |\n|---|---|\n{rows}\n",
@@ -341,6 +275,7 @@ class RerunSink(Sink):
                     f"K_T {s.get('num_contexts')}")
 
     def flush(self) -> None:
+        self._send_train()
         if not self._live:
             # blocks until everything logged so far is in the file: a SIGKILL keeps it
             self.rec.flush()
@@ -361,6 +296,7 @@ class RerunSink(Sink):
         self._closed = True
         if self._logger is not None:
             self._logger.removeHandler(self._handler)
+        self._send_train()
         if self._live:
             try:
                 self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self._viewer_ok else 0.0)
@@ -369,9 +305,6 @@ class RerunSink(Sink):
         else:
             self.rec.flush()
         self.rec.disconnect()  # writes the footer (the chunk manifest)
-
-
-def rerun_cli() -> str | None:
-    """The ``rerun`` executable next to this interpreter, else on PATH."""
-    exe = Path(sys.executable).with_name("rerun")
-    return str(exe) if exe.exists() else shutil.which("rerun")
+        if self.compact and self.path.exists():
+            done, what = compact_rrd(self.path)
+            (log.debug if done else log.warning)("%s: %s", self.path, what)

@@ -1,0 +1,258 @@
+"""The pictures of ``run.rrd`` that keep state between records: the tasks x tests heatmaps and
+transfer matrix, the context panels (map, legend, posterior, K_t, ARI), and the behaviour
+view (navigation: the period's task and its test episodes' paths)."""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from dacorl.metrics import adjusted_rand_index
+from dacorl.tracking.rerun_style import BAR_STROKE, NEW_COLOUR, bars, context_colour, up
+
+HEAT_COLORMAP = "viridis"
+HEAT_EVERY = 10  # periods between two tasks x tests heatmaps (and at the last period)
+
+
+def pca2(x: np.ndarray, extra: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Project rows of ``x`` (and ``extra``, in the same space) on the first two principal
+    components of ``x``. Signs are fixed so the picture does not flip from period to period."""
+    d = x.shape[1]
+    if d <= 2:
+        pad = lambda a: np.pad(a, ((0, 0), (0, 2 - d)))  # noqa: E731
+        return pad(x), None if extra is None else pad(extra)
+    mu = x.mean(axis=0)
+    # full_matrices: two components exist even for one or two tasks
+    _, _, vt = np.linalg.svd(x - mu, full_matrices=True)
+    w = vt[:2].T
+    w *= np.sign(w[np.abs(w).argmax(axis=0), [0, 1]])
+    return (x - mu) @ w, None if extra is None else (extra - mu) @ w
+
+
+class Heatmaps:
+    """``test/heatmap/returns`` (test return) and ``test/heatmap/heads`` (head used, coloured by
+    context): tasks (rows) x tests (columns), every ``HEAT_EVERY`` periods and at the last
+    one; ``test/transfer/matrix``: the transfer matrix so far, tasks x finished periods
+    (column j: the test at the end of period j), at each period's end. One colour scale for
+    all: the range of the returns so far. Whole images, one entity each: a chunk per image
+    block costs more in schema than its data."""
+
+    def __init__(self, rec: rr.RecordingStream, tests_per_period: int | None,
+                 num_tasks: int | None):
+        self.rec, self.tpp, self.num_tasks = rec, tests_per_period, num_tasks
+        # one period per unit of x: the tasks x tests heatmap is as wide as the transfer matrix
+        self._scale = [1.0 / tests_per_period if tests_per_period else 1.0, 1.0, 1.0]
+        self._cols: list[np.ndarray] = []
+        self._keys: list[np.ndarray] = []
+        self._transfer: list[np.ndarray] = []
+        self._x0: int | None = None  # column of the first test seen (a resumed part: later)
+        self._p0: int | None = None  # its period
+        self._lo, self._hi = np.inf, -np.inf
+        self._shown = 0  # tests in the heatmap logged last
+
+    def test(self, r: dict, ipt: int) -> None:
+        returns = np.asarray(r["returns"], dtype=np.float32)
+        keys = np.asarray(r.get("policy_keys", np.zeros(len(returns))), dtype=np.uint16)
+        if self._cols and len(returns) != len(self._cols[0]):  # the task count changed
+            self._cols, self._keys, self._transfer, self._x0 = [], [], [], None
+        p, it = int(r.get("period", 0)), int(r.get("iteration", 0))
+        if self._x0 is None:
+            self._x0 = p * self.tpp + it * self.tpp // ipt - 1 if self.tpp else 0
+            self._p0 = p
+        self._cols.append(returns)
+        self._keys.append(keys)
+        if np.isfinite(returns).any():
+            self._lo = min(self._lo, float(np.nanmin(returns)))
+            self._hi = max(self._hi, float(np.nanmax(returns)))
+        if it != ipt:
+            return
+        self._transfer.append(returns)  # the period's last test
+        self.rec.log("test/transfer/matrix", rr.Transform3D(translation=[float(self._p0), 0, 0]),
+                     self._depth(np.stack(self._transfer, axis=1)))
+        if (p + 1) % HEAT_EVERY == 0 or (self.num_tasks and p + 1 >= self.num_tasks):
+            self.heatmap()
+        n = len(returns)
+        if len(self._transfer) == 1:  # R_i(i): each task's own period
+            self.rec.log("test/transfer/diagonal", rr.LineStrips2D(
+                [[[0, 0], [n, n]]], radii=0.04, colors=[255, 255, 255]), static=True)
+
+    def _depth(self, a: np.ndarray) -> rr.DepthImage:
+        pad = 0.02 * (self._hi - self._lo) or 1.0
+        return rr.DepthImage(a.astype(np.float16), meter=1.0, colormap=HEAT_COLORMAP,
+                             depth_range=(self._lo - pad, self._hi + pad))
+
+    def heatmap(self) -> None:
+        """Log the tasks x tests images of every test so far (if there is anything new)."""
+        if not self._cols or len(self._cols) == self._shown:
+            return
+        self._shown = len(self._cols)
+        at = rr.Transform3D(translation=[float(self._x0 or 0) * self._scale[0], 0, 0],
+                            scale=self._scale)
+        self.rec.log("test/heatmap/returns", at, self._depth(np.stack(self._cols, axis=1)))
+        keys = np.stack(self._keys, axis=1)
+        if keys.max(initial=0) < 256:
+            keys = keys.astype(np.uint8)
+        self.rec.log("test/heatmap/heads", at, rr.SegmentationImage(keys, opacity=1.0))
+
+
+class Contexts:
+    """At each period start: K_t, the ARI so far, the posterior as labelled bars, the context
+    map (tasks as 2-D points coloured by context) and a legend of the contexts."""
+
+    def __init__(self, rec: rr.RecordingStream, map_space: str):
+        self.rec, self.map_space = rec, map_space
+        self._tasks: list[tuple[np.ndarray, int]] = []  # per period: map position, context
+        self.assigned: list[int] = []
+        self.truth: list[int] = []
+
+    def period(self, r: dict, p: int, z: int) -> None:
+        log = self.rec.log
+        k = int(r.get("num_contexts", z + 1))
+        log("context/K", rr.Scalars(k))
+        self.assigned.append(z)
+        if r.get("true_context") is not None:
+            self.truth.append(int(r["true_context"]))
+            if len(self.truth) == len(self.assigned):
+                log("context/ari", rr.Scalars(adjusted_rand_index(self.truth, self.assigned)))
+        if r.get("posterior"):
+            self._posterior(np.asarray(r["posterior"], dtype=float), z)
+        self._legend()
+        self._map(r, p, z)
+
+    def _posterior(self, post: np.ndarray, z: int) -> None:
+        """Bars c0..c{n-2} and "new" (the CRP's option of a new context), the chosen one
+        marked; a scale line at 0 and at 1."""
+        n = len(post)
+        names = [f"c{i}" for i in range(n - 1)] + ["new"]
+        # a value only where there is one to read: seven bars share a small view
+        labels = [f"{c}: {v:.2f}" if v >= 0.005 or i == z else c
+                  for i, (c, v) in enumerate(zip(names, post, strict=True))]
+        if 0 <= z < n:  # a new context is numbered K_before: the last bar
+            labels[z] += " (chosen)"
+        colours = [context_colour(i) for i in range(n - 1)] + [NEW_COLOUR]
+        strips, cols = bars(post)
+        self.rec.log("context/posterior/bars", rr.LineStrips2D(
+            strips, radii=BAR_STROKE, colors=[colours[i] for i in cols]))
+        self.rec.log("context/posterior/labels", rr.Points2D(
+            up([[i, min(1.0, v) + 0.1] for i, v in enumerate(post)]), radii=0.0,
+            labels=labels, colors=colours))
+        self.rec.log("context/posterior/scale", rr.LineStrips2D(
+            [[[-0.6, 0], [n - 0.4, 0]], [[-0.6, -1], [n - 0.4, -1]]], radii=0.005,
+            colors=[150, 150, 150]))
+
+    def _legend(self) -> None:
+        ks = sorted(set(self.assigned))
+        labels = []
+        for c in ks:
+            mine = [t for t, a in zip(self.truth, self.assigned, strict=False) if a == c]
+            n = self.assigned.count(c)
+            vals, counts = np.unique(mine, return_counts=True) if mine else ([], [])
+            truth = ", ".join(f"{v}x{m}" if len(vals) > 1 else f"{v}"
+                              for v, m in sorted(zip(vals, counts, strict=True),
+                                                 key=lambda t: -t[1]))
+            labels.append(f"c{c}: {n} task{'s' * (n != 1)}" + (f", true {truth}" if mine
+                                                                 else ""))
+        # labels only: each is drawn on its context's colour
+        pos = np.array([[0.0, float(i)] for i in range(len(ks))])
+        self.rec.log("context/legend", rr.Points2D(pos, class_ids=ks, radii=0.0, labels=labels))
+
+    def _map(self, r: dict, p: int, z: int) -> None:
+        feature, params = r.get("feature"), r.get("task_params")
+        use_params = self.map_space == "task_params" or feature is None
+        point = params if use_params else feature
+        if point is None:
+            return
+        self._tasks.append((np.asarray(point, dtype=float).ravel(), z))
+        if len({len(x) for x, _ in self._tasks}) > 1:  # the space changed: start over
+            self._tasks = self._tasks[-1:]
+        x = np.stack([t for t, _ in self._tasks])
+        ctx = np.array([c for _, c in self._tasks])
+        cents, cents_ids = None, None
+        if use_params:  # centroids in goal space: the mean goal of each context's tasks
+            cents_ids = np.array(sorted(set(ctx.tolist())))
+            cents = np.stack([x[ctx == k].mean(axis=0) for k in cents_ids])
+        elif r.get("centroids"):
+            cents = np.asarray(r["centroids"], dtype=float)
+            cents_ids = np.arange(len(cents))
+            if cents.ndim != 2 or cents.shape[1] != x.shape[1]:
+                cents = None
+        if use_params and x.shape[1] == 2:
+            pos, cpos = x, cents
+        else:
+            pos, cpos = pca2(x, cents)
+        span = float(np.ptp(pos, axis=0).max()) if len(pos) > 1 else 1.0
+        rad = 0.012 * (span or 1.0)
+        first = len(self.truth) - len(ctx)
+        truth = [self.truth[first + i] if 0 <= first + i < len(self.truth) else None
+                 for i in range(len(ctx))]
+        self.rec.log("context/map/tasks", rr.Points2D(
+            up(pos), class_ids=ctx, radii=rad, show_labels=False,
+            labels=[f"T{i}: c{c}" + ("" if t is None else f" (true {t})")
+                    for i, (c, t) in enumerate(zip(ctx, truth, strict=True))]))
+        self.rec.log("context/map/current", rr.Points2D(
+            up(pos[-1:]), class_ids=ctx[-1:], radii=2.5 * rad, labels=[f"period {p}"]))
+        if cpos is not None:
+            self.rec.log("context/map/centroids", rr.Points2D(
+                up(cpos), class_ids=cents_ids, radii=1.6 * rad,
+                labels=[f"c{k}" for k in cents_ids]))
+
+
+class Behaviour:
+    """``behaviour/``: the period's task (start, goal, puddles) from its parameters at the
+    period start; its test episodes' paths (an ``/episodes`` record) at the period end, each
+    coloured by the head that drove it."""
+
+    def __init__(self, rec: rr.RecordingStream, nav_type: int, root: str = "behaviour"):
+        from dacorl.envs.navigation import NavigationFamily
+
+        self.rec, self.nav_type, self.root = rec, nav_type, root
+        family = NavigationFamily(nav_type)
+        self.start, self.param_dim = np.asarray(family.start, dtype=float), family.param_dim
+        self.rec.log(f"{root}/area", rr.LineStrips2D(
+            [up([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]])],
+            radii=0.003, colors=[150, 150, 150]), static=True)
+
+    def period_start(self, params, p: int) -> None:
+        from dacorl.envs.navigation import PUDDLE_RADII, split_params
+
+        if params is None or np.size(params) != self.param_dim:
+            return
+        goals, centres = split_params(self.nav_type, np.asarray(params, dtype=float))
+        self.rec.log(f"{self.root}/paths", rr.Clear(recursive=True))  # the last period's
+        self._scene(goals[0], None if centres is None else
+                    np.column_stack([centres[0], PUDDLE_RADII]), p)
+
+    def _scene(self, goal, puddles, p: int) -> None:
+        log = self.rec.log
+        log(f"{self.root}/start", rr.Points2D(up(self.start), radii=0.015, colors=[90, 90, 90],
+                                           labels=["start"]))
+        log(f"{self.root}/goal", rr.Points2D(up(goal), radii=0.025, colors=[230, 50, 50],
+                                          labels=[f"goal (task {p})"]))
+        if puddles is not None and len(puddles):
+            pu = np.asarray(puddles, dtype=float).reshape(-1, 3)
+            log(f"{self.root}/puddles", rr.Points2D(
+                up(pu[:, :2]), radii=pu[:, 2], colors=[150, 190, 235],
+                labels=["puddle"] * len(pu), show_labels=False))
+        else:
+            log(f"{self.root}/puddles", rr.Clear(recursive=False))
+
+    def episodes(self, r: dict) -> None:
+        """``paths`` (one list of [x, y] per episode), ``policy_keys`` or ``policy_key``,
+        ``returns``; optional ``goal``, ``puddles`` ([x, y, radius] each) override the scene."""
+        paths = [np.asarray(q, dtype=float).reshape(-1, 2) for q in r.get("paths") or []]
+        if not paths:
+            return
+        if r.get("goal") is not None:
+            self._scene(r["goal"], r.get("puddles"), int(r.get("period", 0)))
+        keys = r.get("policy_keys")
+        if keys is None:
+            keys = [int(r.get("policy_key", 0))] * len(paths)
+        rets = list(r.get("returns") or [])
+        labels = [f"head c{int(k)}" + (f": return {rets[i]:.1f}" if i < len(rets) else "")
+                  for i, k in enumerate(keys)]
+        self.rec.log(f"{self.root}/paths", rr.LineStrips2D(
+            [up(q) for q in paths], radii=0.004, class_ids=[int(k) for k in keys],
+            labels=labels, show_labels=False))
+        self.rec.log(f"{self.root}/paths/ends", rr.Points2D(
+            up(np.stack([q[-1] for q in paths])), radii=0.008,
+            class_ids=[int(k) for k in keys], show_labels=False))

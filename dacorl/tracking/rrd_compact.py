@@ -1,0 +1,46 @@
+"""Compacting a finished ``.rrd``: ``rerun rrd optimize`` merges the many small chunks a run
+flushes (one set per test) into a few large ones: a tenth of the size, and a file the viewer
+loads in seconds. Atomic: the optimized copy is written beside the file, verified, then renamed
+over it; on any failure the original stays as it was."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+TIMEOUT_S = 300.0
+
+
+def rerun_cli() -> str | None:
+    """The ``rerun`` executable next to this interpreter, else on PATH."""
+    exe = Path(sys.executable).with_name("rerun")
+    return str(exe) if exe.exists() else shutil.which("rerun")
+
+
+def compact_rrd(path: str | os.PathLike, *, verify: bool = True) -> tuple[bool, str]:
+    """(done, what happened) for ``path``; never raises."""
+    path = Path(path)
+    cli = rerun_cli()
+    if cli is None:
+        return False, "no rerun executable found; file left as written"
+    tmp = path.with_name(path.name + ".optimizing")  # not *.rrd: never taken for a part
+    env = {**os.environ, "RERUN_ANALYTICS": "off"}
+    steps = [[cli, "rrd", "optimize", str(path), "-o", str(tmp)]]
+    if verify:
+        steps.append([cli, "rrd", "verify", str(tmp)])
+    try:
+        for cmd in steps:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
+            if p.returncode != 0:
+                tail = (p.stderr or p.stdout).strip().splitlines()[-1:] or [""]
+                return False, f"`rerun rrd {cmd[2]}` failed ({tail[0]}); file left as written"
+        before = path.stat().st_size
+        os.replace(tmp, path)
+        return True, f"compacted {before} -> {path.stat().st_size} bytes"
+    except (OSError, subprocess.SubprocessError) as e:
+        return False, f"compaction failed ({e}); file left as written"
+    finally:
+        tmp.unlink(missing_ok=True)
