@@ -38,8 +38,12 @@ results: setup
 
 .PHONY: tables figures results
 
-# The launcher sweeps (submitit_local, a local Ray) in a venv of their own: the Ray launcher
-# pins cloudpickle<3, which resolves to an older joblib than the main venv has.
+# The launcher sweeps on real clusters (docs/scaling.md, "Testing the launchers"): a one-node
+# SLURM cluster (slurm-wlm and munge from apt, needs root or sudo) and a Ray cluster (ray start
+# --head) on this machine, brought up, tested (sweep, requeue, time limit, array parallelism,
+# a killed Ray worker; and the joblib, submitit_local and local Ray sweeps) and stopped, by
+# tests/cluster/run_scale.sh. In a venv of their own: the Ray launcher pins cloudpickle<3,
+# which resolves to an older joblib than the main venv has. Not part of `make test`.
 SCALE_VENV ?= .venv-scale
 SCALE_STAMP := $(SCALE_VENV)/.installed-stamp
 
@@ -51,16 +55,7 @@ $(SCALE_STAMP): pyproject.toml
 	touch $(SCALE_STAMP)
 
 test-scale: $(SCALE_STAMP)
-	$(SCALE_VENV)/bin/python -m pytest -q -p no:cacheprovider -m 'scale or not scale' tests/test_launchers.py $(ARGS)
-
-# A screenshot of a recording in rerun's web viewer as a browser shows it (tools/viewer_shot.py:
-# headless Debian `chromium`, everything on 127.0.0.1): RUN=<run dir or .rrd> [OUT=shot.png].
-# Its check, not in `make test`: .venv/bin/python -m pytest -m scale tests/test_viewer_browser.py
-viewer-shot: setup
-	@test -n "$(RUN)" || { echo "usage: make viewer-shot RUN=<run dir or .rrd> [OUT=shot.png]"; exit 2; }
-	$(PY) tools/viewer_shot.py $(RUN) $(if $(OUT),-o $(OUT)) $(ARGS)
-
-.PHONY: viewer-shot
+	bash tests/cluster/run_scale.sh $(SCALE_VENV) $(ARGS)
 
 bench: setup
 	$(PY) -m bench $(ARGS)
@@ -125,3 +120,12 @@ mutation: $(MUTATION_STAMP)
 
 clean:
 	rm -rf $(VENV) $(SCALE_VENV) .pytest_cache
+
+# A screenshot of a recording in rerun's web viewer as a browser shows it (tools/viewer_shot.py:
+# headless Debian `chromium`, everything on 127.0.0.1): RUN=<run dir or .rrd> [OUT=shot.png].
+# Its check, not in `make test`: .venv/bin/python -m pytest -m scale tests/dacorl/tracking/test_viewer_browser.py
+viewer-shot: setup
+	@test -n "$(RUN)" || { echo "usage: make viewer-shot RUN=<run dir or .rrd> [OUT=shot.png]"; exit 2; }
+	$(PY) tools/viewer_shot.py $(RUN) $(if $(OUT),-o $(OUT)) $(ARGS)
+
+.PHONY: viewer-shot

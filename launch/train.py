@@ -5,12 +5,17 @@
 
 from __future__ import annotations
 
+import sys
+
 from dacorl import signals
 
-signals.install()  # from here on SIGTERM/SIGINT end the run with exit 75, start-up included
+# A single run: from here on SIGTERM/SIGINT end it with exit 75, start-up included. Not for a
+# sweep's launcher process, which must stay killable (its jobs install handlers in run()).
+if not any(a in ("-m", "--multirun") or a.startswith("hydra.mode=MULTIRUN")
+           for a in sys.argv[1:]):
+    signals.install()
 
 import shutil  # noqa: E402
-import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import hydra  # noqa: E402

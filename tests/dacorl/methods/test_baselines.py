@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import smoke_dirs
 from omegaconf import OmegaConf
+from support import smoke_dirs
 
 from dacorl.methods.cdkd import SequentialKMeans
 from dacorl.tracking import read_mcap
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 
 
 # ---- CDKD ------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import sys
 import time
 
 import pytest
-from conftest import ROOT, TRAIN
+from support import ROOT, TRAIN
 
 from dacorl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dacorl.tracking import read_run
@@ -42,7 +42,7 @@ def wait_for_tests(run_dir, n, proc, timeout=120):
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    from conftest import train
+    from support import train
 
     d = tmp_path_factory.mktemp("ref") / "run"
     train(*ARGS, f"hydra.run.dir={d}")

@@ -1,5 +1,7 @@
 """Sweeps through the launcher plugins: joblib (local parallel, always), submitit_local and a
-local Ray (``make test-scale``; skipped where the plugin is not installed)."""
+Ray started in the launcher's own process (``make test-scale``; skipped where the plugin is
+not installed). The same launchers on real clusters (a SLURM controller, a ``ray start``
+cluster; requeue, time limits, a killed worker): ``tests/cluster/``."""
 
 import importlib.util
 import json

@@ -15,7 +15,7 @@ from analysis.compare import main
 from dacorl.tracking import read_run
 from dacorl.tracking.rerun_blueprint import read_blueprint
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 METHODS, SEEDS = ("dacorl", "naive"), (0, 1, 2)
 
 

@@ -12,7 +12,7 @@ import sys
 import time
 
 import pytest
-from conftest import ROOT, TRAIN
+from support import ROOT, TRAIN
 
 from dacorl.tracking import Tracker
 from dacorl.tracking.base import Sink

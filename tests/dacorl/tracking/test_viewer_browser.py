@@ -16,7 +16,7 @@ import pytest
 from bench.logging_cost import quick_run_records
 from dacorl.tracking.rerun_sink import RerunSink
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools"))
 from viewer_shot import find_chromium, shoot  # noqa: E402
 
 pytestmark = [pytest.mark.scale,

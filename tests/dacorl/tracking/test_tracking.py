@@ -22,7 +22,7 @@ from dacorl.tracking import McapSink, make_sinks, read_mcap, recover_mcap
 from dacorl.tracking.check import check_run, main, recover_rrd
 from dacorl.tracking.rerun_sink import RerunSink, rerun_cli
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[3]
 TRAIN = [sys.executable, str(REPO / "launch" / "train.py")]
 
 

@@ -13,7 +13,7 @@ SUMMARY_KEYS = {"env", "method", "seed", "R_bar_ave", "R_ave", "eval_iterations"
 
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory):
-    from conftest import train
+    from support import train
 
     run_dir = tmp_path_factory.mktemp("smoke") / "run"
     proc = train("protocol=smoke", "seed=3", f"hydra.run.dir={run_dir}")

@@ -18,7 +18,7 @@ from analysis.load import load_runs
 from dacorl.tracking.check import check_run
 from dacorl.tracking.reader import recover_mcap
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 RUN = REPO / "tests/fixtures/runs/table1_navigation/smoke/navigation_type1/dacorl/seed0"
 MCAP = RUN / "metrics.mcap"
 

@@ -29,7 +29,7 @@ from analysis.detection import (
 )
 from analysis.style import NAVIGATION, TABLE3_EXPERIMENT
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

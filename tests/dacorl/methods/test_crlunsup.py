@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import smoke_dirs
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from support import smoke_dirs
 
 from dacorl.config import register_configs
 from dacorl.methods import make_method as make_registered_method
@@ -29,7 +29,7 @@ from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
 from dacorl.tracking import read_mcap
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 OBS, ACT, H, B = 4, 2, 5, 4  # navigation Type I's augmented observation and action sizes
 
 

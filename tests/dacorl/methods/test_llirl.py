@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import smoke_dirs
 from hydra import compose, initialize_config_dir
+from support import smoke_dirs
 
 from dacorl.config import register_configs
 from dacorl.context import explore
@@ -27,7 +27,7 @@ from dacorl.rollout import Rollout
 from dacorl.tasks import build_task_sequence
 from dacorl.tracking import read_mcap
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 
 
 

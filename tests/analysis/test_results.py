@@ -13,7 +13,7 @@ from analysis.__main__ import main as analysis_main
 from analysis.load import load_runs
 from analysis.results import PUBLISHED, export, is_results_dir, load_results, load_summaries
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "tests" / "fixtures" / "runs"
 
 

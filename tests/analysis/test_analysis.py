@@ -20,7 +20,7 @@ from analysis.load import load_runs, parse_run, run_metrics
 from analysis.stats import Cell, make_cell
 from analysis.style import ENVS
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / "tests" / "fixtures"
 RUNS = FIXTURES / "runs"
 GOLDEN = FIXTURES / "golden" / "tables"

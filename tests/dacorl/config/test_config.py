@@ -6,7 +6,7 @@ from omegaconf import OmegaConf
 
 from dacorl.config import ConfigError, register_configs, validate
 
-CONF = Path(__file__).resolve().parent.parent / "conf"
+CONF = Path(__file__).resolve().parents[3] / "conf"
 GROUPS = ["env", "method", "algo", "head_init", "protocol"]
 register_configs()
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from analysis.load import load_runs, parse_run
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "tests" / "fixtures" / "runs"
 RUN = "table1_navigation/smoke/navigation_type2/naive/seed0"
 

@@ -15,7 +15,7 @@ import pytest
 from analysis.__main__ import main as analysis_main
 from analysis.load import load_runs
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "tests" / "fixtures" / "runs"
 NAIVE = "table1_navigation/smoke/navigation_type1/naive/seed0"
 DACORL = "table1_navigation/smoke/navigation_type1/dacorl/seed0"

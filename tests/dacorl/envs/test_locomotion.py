@@ -19,7 +19,7 @@ from dacorl.envs import make_family
 from dacorl.envs.base import AugmentedBatch
 from dacorl.envs.locomotion import ASSETS, LocomotionDynamics, LocomotionEnv, LocomotionFamily
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 ENVS = ("hopper", "halfcheetah", "ant")
 RAW_DIMS = {"hopper": 11, "halfcheetah": 20, "ant": 111}
 GYM_V5 = {"hopper": "Hopper-v5", "halfcheetah": "HalfCheetah-v5", "ant": "Ant-v5"}

@@ -205,7 +205,7 @@ def test_period_episodes_record(tmp_path):
 
     register_configs()
     GlobalHydra.instance().clear()
-    conf = Path(__file__).resolve().parents[1] / "conf"
+    conf = Path(__file__).resolve().parents[3] / "conf"
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         cfg = compose("config", overrides=["protocol=smoke", "env=navigation_type3"])
     GlobalHydra.instance().clear()
