@@ -37,7 +37,7 @@ def case(name: str, expected: str):
     return add
 
 
-def train(run_dir: Path, *extra: str, check: bool = False) -> subprocess.CompletedProcess:
+def train(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}",
                            *extra], cwd=ROOT, capture_output=True, text=True, timeout=600)
 
@@ -64,6 +64,15 @@ def wait_tests(run_dir: Path, proc: subprocess.Popen, n: int) -> None:
         if proc.poll() is not None or time.time() - t0 > 300:
             raise RuntimeError("the run ended before the fault")
         time.sleep(0.02)
+
+
+def killed_after(run_dir: Path, n: int) -> Path:
+    """A run SIGKILLed once its checkpoint holds ``n`` tests (an interrupted run to break)."""
+    p = start(run_dir)
+    wait_tests(run_dir, p, n)
+    p.kill()
+    p.wait()
+    return run_dir
 
 
 def results(run_dir: Path) -> dict | None:
@@ -100,22 +109,14 @@ def same_as_reference(run_dir: Path, tmp: Path) -> str:
 # ---- the cases -------------------------------------------------------------------------------
 @case("sigkill after test 1, resume", "resume finishes; summary identical")
 def sigkill_early(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 1)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 1)
     r = train(d, "resume=true")
     return f"exit {r.returncode}; {same_as_reference(d, tmp)}"
 
 
 @case("sigkill after test 10, resume", "resume finishes; summary identical")
 def sigkill_late(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 10)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 10)
     r = train(d, "resume=true")
     return f"exit {r.returncode}; {same_as_reference(d, tmp)}"
 
@@ -152,11 +153,7 @@ def _flip(path: Path) -> None:
 
 @case("corrupt latest checkpoint", "falls back to the previous; summary identical")
 def corrupt_latest(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 4)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 4)
     _flip(d / "checkpoint.pt")
     r = train(d, "resume=true")
     return f"exit {r.returncode}; {same_as_reference(d, tmp)}"
@@ -164,11 +161,7 @@ def corrupt_latest(tmp: Path) -> str:
 
 @case("both checkpoints corrupt", "exit 2, one line naming both")
 def corrupt_both(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 4)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 4)
     _flip(d / "checkpoint.pt")
     _flip(d / "checkpoint.prev.pt")
     return one_line(train(d, "resume=true"))
@@ -184,11 +177,7 @@ class _Planted:
 
 @case("planted pickle as checkpoint.pt", "refused, one line; no code runs")
 def planted(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 2)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 2)
     marker = tmp / "ran"
     payload = pickle.dumps({"format": "dacorl-run-state", "version": 2,
                             "state": _Planted(str(marker))}, protocol=2)
@@ -210,11 +199,7 @@ def two_processes(tmp: Path) -> str:
 
 @case("resume with another config", "exit 2, one line naming the key")
 def other_config(tmp: Path) -> str:
-    d = tmp / "run"
-    p = start(d)
-    wait_tests(d, p, 2)
-    p.kill()
-    p.wait()
+    d = killed_after(tmp / "run", 2)
     return one_line(train(d, "resume=true", "context.alpha=5"))
 
 
