@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats as _st
 
-#: the percentile bootstrap of the mean (kept for analysis/compare.py's bands and for the
+#: the percentile bootstrap of the mean (kept for analysis/compare/'s bands and for the
 #: coverage test that shows why the tables no longer use it)
 BOOTSTRAP_SAMPLES = 10_000
 BOOTSTRAP_SEED = 0  # fixed: the tables are byte-for-byte reproducible

@@ -1,4 +1,4 @@
-"""The claims ledger of analysis/claims.py: what it lists, how it decides, what it refuses."""
+"""The claims ledger of analysis/claims/: what it lists, how it decides, what it refuses."""
 
 from __future__ import annotations
 
