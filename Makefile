@@ -38,6 +38,17 @@ results: setup
 
 .PHONY: tables figures results
 
+# The paper-protocol campaign's finished runs (launch/campaign.sh, docs/campaign.md) into
+# analysis/results_paper, its tables, and the report's quotes of them, in one step: exporting
+# without refreshing REPORT.md leaves a stale quote that `make test` rejects.
+CAMPAIGN ?= ../campaign/out
+results-paper: setup
+	$(PY) -m analysis export --runs $(CAMPAIGN)/table1_navigation --out analysis/results_paper
+	$(PY) -m analysis tables --runs analysis/results_paper --out analysis/results_paper/tables
+	$(PY) -m analysis report
+
+.PHONY: results-paper
+
 # The launcher sweeps on real clusters (docs/scaling.md, "Testing the launchers"): a one-node
 # SLURM cluster (slurm-wlm and munge from apt, needs root or sudo) and a Ray cluster (ray start
 # --head) on this machine, brought up, tested (sweep, requeue, time limit, array parallelism,
