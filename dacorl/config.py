@@ -95,10 +95,24 @@ class EvalConfig:
 
 
 @dataclass
+class VideoConfig:
+    """MuJoCo: one test episode per period rendered into run.rrd as JPEG frames
+    (``behaviour/video``; docs/record.md). Budget: at most ``max_kb`` kB per period."""
+
+    enabled: bool = True
+    width: int = 160
+    height: int = 120
+    max_frames: int = 40  # frames per episode, evenly spaced (first and last kept)
+    jpeg_quality: int = 60
+    max_kb: int = 120  # per period; frames are dropped (every other) until they fit
+
+
+@dataclass
 class TrackingConfig:
     sinks: list[str] = field(default_factory=lambda: ["mcap", "rerun"])  # registry.SINKS
     rerun: bool = True  # false: leave out the rerun sink (run.rrd); metrics.mcap stays
     rerun_spawn: bool = False  # also stream to a live rerun viewer (needs a display)
+    video: VideoConfig = field(default_factory=VideoConfig)
 
 
 @dataclass
@@ -178,6 +192,11 @@ RANGES: tuple[tuple[str, Callable, str], ...] = (
     ("eval.episodes", lambda v: v >= 1, ">= 1"),
     ("eval.generalization_episodes", lambda v: v >= 0, ">= 0"),
     ("algo.batch_episodes", lambda v: v >= 1, ">= 1"),
+    ("tracking.video.width", lambda v: 16 <= v <= 1024, "an integer in [16, 1024]"),
+    ("tracking.video.height", lambda v: 16 <= v <= 1024, "an integer in [16, 1024]"),
+    ("tracking.video.max_frames", lambda v: v >= 1, ">= 1"),
+    ("tracking.video.jpeg_quality", lambda v: 1 <= v <= 95, "an integer in [1, 95]"),
+    ("tracking.video.max_kb", lambda v: v >= 1, ">= 1 (kB per period)"),
 )
 #: the keys of LLIRL's environment-model context model (checked when it is composed)
 ENV_MODEL_RANGES: tuple[tuple[str, Callable, str], ...] = (

@@ -169,3 +169,72 @@ def record_episode(family: str, params: float | np.ndarray,
     finally:
         env.close()
     return np.stack(frames)
+
+
+def _gl_context_class():
+    """The GLContext class of the backend :func:`choose_headless_gl` picks. mujoco chooses its
+    default (``mujoco.GLContext``) when it is first imported, before a run could set
+    ``MUJOCO_GL``; the backend's own module is imported here instead, as gymnasium does."""
+    backend = (choose_headless_gl() or "").lower()
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    else:
+        from mujoco.glfw import GLContext
+    return GLContext
+
+
+class StateRenderer:
+    """Off-screen RGB frames of a family's model at given joint positions: a recorded episode
+    rendered after the fact (``qpos`` per step), with the model's ``"track"`` camera.
+
+    Shadows and reflections are off: with Mesa's software rasteriser they cost 5-8x the rest
+    of a frame. Its own model and data: the training simulator is never touched. ``close()``
+    frees the OpenGL context.
+    """
+
+    def __init__(self, env_name: str, width: int = 160, height: int = 120,
+                 camera_name: str = "track"):
+        from dacorl.envs.locomotion import load_model
+
+        self.model = load_model(env_name)
+        self.width, self.height = int(width), int(height)
+        vis = self.model.vis.global_  # the offscreen framebuffer must hold the frame
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight,
+                                                                           self.height)
+        self.data = mujoco.MjData(self.model)
+        self._gl = _gl_context_class()(self.width, self.height)
+        self._gl.make_current()
+        self._ctx = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
+        self._scene = mujoco.MjvScene(self.model, maxgeom=1000)
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            self._scene.flags[flag] = False
+        self._opt = mujoco.MjvOption()
+        self._cam = mujoco.MjvCamera()
+        self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._cam.fixedcamid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA,
+                                                 camera_name)
+        self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
+
+    def render(self, qpos: np.ndarray) -> np.ndarray:
+        """uint8 (T, height, width, 3): the model at each row of ``qpos`` (T, nq)."""
+        qpos = np.atleast_2d(np.asarray(qpos, dtype=np.float64))
+        out = np.empty((len(qpos), self.height, self.width, 3), dtype=np.uint8)
+        self._gl.make_current()  # several renderers in one process
+        for t, q in enumerate(qpos):
+            self.data.qpos[:] = q
+            mujoco.mj_forward(self.model, self.data)
+            mujoco.mjv_updateScene(self.model, self.data, self._opt, None, self._cam,
+                                   mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+            mujoco.mjr_render(self._rect, self._scene, self._ctx)
+            mujoco.mjr_readPixels(out[t], None, self._rect, self._ctx)
+        return out[:, ::-1]  # OpenGL's rows run bottom-up
+
+    def close(self) -> None:
+        if self._gl is not None:
+            self._gl.make_current()
+            self._ctx.free()
+            self._gl.free()
+            self._gl = None

@@ -52,7 +52,8 @@ TOPICS: dict[str, dict] = {
                        "text": {"type": "string"}},
     },
     "/episodes": {
-        "title": "test episodes at the end of a period (navigation: 2-D paths)",
+        "title": "test episodes at the end of a period (navigation: 2-D paths; MuJoCo: the "
+                 "joint positions of one, rendered as video in run.rrd)",
         "properties": {
             "global_iteration": {"type": "integer"}, "period": {"type": "integer"},
             "task": {"type": "integer"},
@@ -62,6 +63,11 @@ TOPICS: dict[str, dict] = {
             "start": {"type": "array", "items": {"type": "number"}},
             "goal": {"type": "array", "items": {"type": "number"}},
             "puddles": {"type": "array", "items": {"type": "array"}},
+            "env": {"type": "string"}, "target_velocity": {"type": "number"},
+            "dt": {"type": "number"}, "horizon": {"type": "integer"},
+            "steps": {"type": "integer"},
+            "qpos": {"type": "array", "items": {"type": "array"}},
+            "x_velocity": {"type": "array", "items": {"type": "number"}},
         },
     },
     "/summary": {"title": "the run's summary.json, written once at the end",

@@ -2,8 +2,10 @@
 
 For navigation, a few test episodes of the period's task, run with the head the method selects
 for it at that test, as 2-D paths, with the task's goal and puddles: the record the rerun sink
-draws in its behaviour view. Other families return ``None`` for now: rendered MuJoCo episodes
-(``render_mode="rgb_array"``, a video per period) are the hook's next user.
+draws in its behaviour view. For MuJoCo (locomotion), one such episode as its joint positions
+per step (``qpos``, frame 0 the reset state) and forward velocities: small enough for the
+MCAP record, and all the rerun sink needs to render it as video
+(:mod:`dacorl.tracking.video`, ``tracking.video``). Other families return ``None``.
 
 The episodes draw from their own random stream (``rng``: pass a dedicated learning stream, e.g.
 ``streams.learning(seed, "episodes", period)``) and use only ``method.act_selected``, which
@@ -24,9 +26,12 @@ def period_episodes(loop, test: dict, rng: np.random.Generator,
                     episodes: int = EPISODES) -> dict | None:
     """The ``/episodes`` record for the period ``test`` (the period's last ``/test`` record)
     ended; ``loop`` is the :class:`dacorl.loop.ContinualLoop` (its setup, method, settings)."""
+    from dacorl.envs.locomotion import LocomotionFamily
     from dacorl.envs.navigation import PUDDLE_RADII, NavigationFamily, split_params
 
     family = loop.setup.family
+    if isinstance(family, LocomotionFamily) and episodes > 0:
+        return locomotion_episode(loop, test, rng)
     if not isinstance(family, NavigationFamily) or episodes <= 0:
         return None
     seq, p = loop.setup.tasks, int(test["period"])
@@ -49,3 +54,46 @@ def period_episodes(loop, test: dict, rng: np.random.Generator,
             "goal": goals[0].tolist(),
             "puddles": [] if centres is None else
             np.column_stack([centres[0], PUDDLE_RADII]).tolist()}
+
+
+class _Recorded:
+    """An :class:`AugmentedBatch` of one episode that keeps the joint positions of each state
+    (reset and after every step) and the forward velocity of each step."""
+
+    def __init__(self, env: AugmentedBatch):
+        self.env, self.size = env, env.size
+        self.qpos: list[np.ndarray] = []
+        self.velocity: list[float] = []
+
+    def _keep(self) -> None:
+        self.qpos.append(np.array(self.env.dynamics.qpos[0]))  # (B, nq): every simulator
+
+    def reset(self) -> np.ndarray:
+        obs = self.env.reset()
+        self._keep()
+        return obs
+
+    def step(self, actions: np.ndarray, active: np.ndarray):
+        out = self.env.step(actions, active)
+        self._keep()
+        self.velocity.append(float(self.env.dynamics.v_x[0]))
+        return out
+
+
+def locomotion_episode(loop, test: dict, rng: np.random.Generator) -> dict:
+    """The ``/episodes`` record of a MuJoCo period: one test episode of its task with the head
+    selected for it, as ``qpos`` (steps + 1 rows, 4 decimals) and ``x_velocity`` (steps)."""
+    family = loop.setup.family
+    seq, p = loop.setup.tasks, int(test["period"])
+    key = int(np.asarray(test["policy_keys"])[p])
+    params = np.asarray(seq.params[p], dtype=np.float64)
+    env = _Recorded(AugmentedBatch(family, params[None], seq.perm, rng))
+    keys = np.array([key])
+    ro = collect(env, lambda o: loop.method.act_selected(o, keys, rng, loop.s.deterministic),
+                 family.horizon, record=False)
+    return {"global_iteration": int(test["global_iteration"]), "period": p, "task": p,
+            "policy_keys": [key], "returns": [round(float(ro.episode_returns[0]), 4)],
+            "env": family.name, "target_velocity": round(float(params[0]), 6),
+            "dt": float(env.env.dynamics.dt), "horizon": int(family.horizon),
+            "steps": len(env.velocity), "qpos": np.round(env.qpos, 4).tolist(),
+            "x_velocity": np.round(env.velocity, 4).tolist()}

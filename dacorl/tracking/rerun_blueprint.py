@@ -10,7 +10,8 @@ every time series spans the whole run; each plot has one quantity scale. Rows, t
 3. heatmaps of tasks x tests (one period per unit of width): the test return, the head used
    (coloured by context), and the transfer matrix R_i(j) (a column per finished period);
 4. the context map and a legend of the contexts, the posterior at the period start, the
-   period's task with its test episodes (navigation), and tabs: Summary, Events, Log, Config.
+   period's task with its test episodes (navigation) or a test episode as video (MuJoCo), and
+   tabs: Summary, Events, Log, Config.
 """
 
 from __future__ import annotations
@@ -35,9 +36,10 @@ def _image_view(name: str, origin: str, rows: int | None, cols: int | None,
 
 
 def run_blueprint(map_title: str, *, num_tasks: int | None = None,
-                  behaviour: bool = False) -> rrb.Blueprint:
+                  behaviour: bool = False, video: bool = False) -> rrb.Blueprint:
     """``num_tasks`` frames the heatmaps (else they fit what is there);
-    ``behaviour``: a view of the test episodes (navigation: paths, goal and puddles)."""
+    ``behaviour``: a view of the test episodes (navigation: paths, goal and puddles);
+    ``video``: a view of a test episode per period (MuJoCo: ``behaviour/video``)."""
     curves = rrb.Horizontal(
         series("Test return: R_ave, R-bar_ave so far", "/metrics",
                ["/metrics/R_ave", "/metrics/R_bar_ave"]),
@@ -83,6 +85,11 @@ def run_blueprint(map_title: str, *, num_tasks: int | None = None,
         bottom.append(rrb.Spatial2DView(
             name="Behaviour: the period's task and its test episodes", origin="/behaviour",
             visual_bounds=rrb.VisualBounds2D(x_range=(-0.65, 0.65), y_range=(-0.65, 0.65))))
+    elif video:
+        bottom.append(rrb.Spatial2DView(
+            name="Behaviour: a test episode (timeline episode_time plays them)",
+            origin="/behaviour",
+            visual_bounds=rrb.VisualBounds2D(x_range=(-0.55, 0.55), y_range=(-0.5, 0.42))))
     bottom.append(rrb.Tabs(
         rrb.TextDocumentView(name="Summary", origin="/run/summary"),
         rrb.TextLogView(name="Events", origin="/events"),

@@ -1,8 +1,11 @@
 """The pictures of ``run.rrd`` that keep state between records: the tasks x tests heatmaps and
 transfer matrix, the context panels (map, legend, posterior, K_t, ARI), and the behaviour
-view (navigation: the period's task and its test episodes' paths)."""
+view (navigation: the period's task and its test episodes' paths; MuJoCo: a test episode as
+video, :mod:`dacorl.tracking.video`)."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -200,12 +203,23 @@ class Contexts:
 class Behaviour:
     """``behaviour/``: the period's task (start, goal, puddles) from its parameters at the
     period start; its test episodes' paths (an ``/episodes`` record) at the period end, each
-    coloured by the head that drove it."""
+    coloured by the head that drove it.
 
-    def __init__(self, rec: rr.RecordingStream, nav_type: int, root: str = "behaviour"):
+    ``nav_type`` 0 (MuJoCo; any value but 1, 2, 3): no scene; ``/episodes`` records with
+    ``qpos`` are rendered as video (``video``: the ``tracking.video`` settings) and
+    :meth:`close` frees the renderer."""
+
+    def __init__(self, rec: rr.RecordingStream, nav_type: int, root: str = "behaviour",
+                 video: Any = None):
         from dacorl.envs.navigation import NavigationFamily
 
         self.rec, self.nav_type, self.root = rec, nav_type, root
+        self.video = None
+        if nav_type not in (1, 2, 3):
+            from dacorl.tracking.video import EpisodeVideo, video_settings
+
+            self.video = EpisodeVideo(rec, root, video_settings(video))
+            return
         family = NavigationFamily(nav_type)
         self.start, self.param_dim = np.asarray(family.start, dtype=float), family.param_dim
         self.rec.log(f"{root}/area", rr.LineStrips2D(
@@ -215,7 +229,7 @@ class Behaviour:
     def period_start(self, params, p: int) -> None:
         from dacorl.envs.navigation import PUDDLE_RADII, split_params
 
-        if params is None or np.size(params) != self.param_dim:
+        if self.video is not None or params is None or np.size(params) != self.param_dim:
             return
         goals, centres = split_params(self.nav_type, np.asarray(params, dtype=float))
         self.rec.log(f"{self.root}/paths", rr.Clear(recursive=True))  # the last period's
@@ -236,9 +250,13 @@ class Behaviour:
         else:
             log(f"{self.root}/puddles", rr.Clear(recursive=False))
 
-    def episodes(self, r: dict) -> None:
+    def episodes(self, r: dict, time_ns: int | None = None) -> None:
         """``paths`` (one list of [x, y] per episode), ``policy_keys`` or ``policy_key``,
-        ``returns``; optional ``goal``, ``puddles`` ([x, y, radius] each) override the scene."""
+        ``returns``; optional ``goal``, ``puddles`` ([x, y, radius] each) override the scene.
+        A MuJoCo record (``qpos``, ``env``): its video."""
+        if self.video is not None:
+            self.video.log(r, time_ns)
+            return
         paths = [np.asarray(q, dtype=float).reshape(-1, 2) for q in r.get("paths") or []]
         if not paths:
             return
@@ -256,3 +274,7 @@ class Behaviour:
         self.rec.log(f"{self.root}/paths/ends", rr.Points2D(
             up(np.stack([q[-1] for q in paths])), radii=0.008,
             class_ids=[int(k) for k in keys], show_labels=False))
+
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.close()

@@ -9,7 +9,8 @@ Entity paths: ``metrics/`` (each test), ``train/`` (each iteration, sent as colu
 flush), ``test/`` (the latest test's bars, the tasks x tests heatmaps and the transfer matrix:
 :class:`~dacorl.tracking.rerun_draw.Heatmaps`), ``context/`` (K_t, the ARI so far, the
 posterior, the map and a legend: :class:`~dacorl.tracking.rerun_draw.Contexts`), ``behaviour/``
-(navigation: the period's task and the paths of ``/episodes`` records), ``events``,
+(navigation: the period's task and the paths of ``/episodes`` records; MuJoCo: a test
+episode per period as video, ``behaviour/video``: :mod:`dacorl.tracking.video`), ``events``,
 ``logs/dacorl``, ``run/config``, ``run/summary``; the root's ``AnnotationContext`` names and
 colours context k ``c<k>``. The table is in docs/record.md.
 
@@ -38,6 +39,7 @@ from dacorl.tracking.rerun_draw import Behaviour, Contexts, Heatmaps
 from dacorl.tracking.rerun_logs import LogHandler, flatten
 from dacorl.tracking.rerun_style import ANNOTATED, context_annotation, up
 from dacorl.tracking.rrd_compact import compact_rrd, rerun_cli
+from dacorl.tracking.video import VideoLike, enabled_video
 
 __all__ = ["RerunSink", "default_blueprint", "rerun_cli"]
 
@@ -68,13 +70,14 @@ class RerunSink(Sink):
     """Writes ``path`` (a ``.rrd``); with ``spawn`` also streams to a live viewer.
 
     ``num_tasks`` and ``eval_every`` frame the heatmaps (optional); ``nav_type`` (navigation)
-    turns on the behaviour view; ``compact``: compact the file when the sink closes."""
+    turns on the behaviour view, as ``video`` (MuJoCo: ``tracking.video``, if enabled) does;
+    ``compact``: compact the file when the sink closes."""
 
     def __init__(self, path: str | os.PathLike, *, name: str, iterations_per_task: int,
                  properties: dict[str, Any] | None = None, map_space: str = "feature",
                  spawn: bool = False, logger: logging.Logger | None = log,
                  num_tasks: int | None = None, eval_every: int | None = None,
-                 nav_type: int | None = None, compact: bool = True):
+                 nav_type: int | None = None, compact: bool = True, video: VideoLike = None):
         self.path = Path(path)
         self.ipt = int(iterations_per_task)
         self.map_space = map_space  # "feature": PCA of features; "task_params": the goals
@@ -85,8 +88,9 @@ class RerunSink(Sink):
         self.rec = rr.RecordingStream(APPLICATION_ID, batcher_config=batcher)
         title = ("Contexts: task goals" if map_space == "task_params"
                  else "Contexts: features (PC1, PC2)")
-        self._open(run_blueprint(title, num_tasks=num_tasks, behaviour=nav_type is not None),
-                   spawn)
+        video = enabled_video(video) if nav_type is None else None
+        self._open(run_blueprint(title, num_tasks=num_tasks, behaviour=nav_type is not None,
+                                 video=video is not None), spawn)
         # our own timelines only: log_tick/log_time would duplicate wall_time in every row
         self.rec.set_log_tick_enabled(False)
         self.rec.set_log_time_enabled(False)
@@ -101,7 +105,8 @@ class RerunSink(Sink):
         self._closed = False
         self._heat = Heatmaps(self.rec, tpp, num_tasks)
         self._ctx = Contexts(self.rec, map_space)
-        self._behaviour = Behaviour(self.rec, nav_type) if nav_type is not None else None
+        self._behaviour = (Behaviour(self.rec, nav_type) if nav_type is not None else
+                           Behaviour(self.rec, 0, video=video) if video is not None else None)
         self._set_time(0, time.time_ns())
         self.rec.log("run/summary", rr.TextDocument(
             f"**{name}**: running. The summary appears here when the run finishes.",
@@ -130,7 +135,9 @@ class RerunSink(Sink):
                    num_tasks=int(tasks.num_tasks) if tasks is not None else None,
                    eval_every=int(cfg.protocol.eval_every),
                    nav_type=int(cfg.env.nav_type) if nav else None,
-                   compact=bool(cfg.tracking.get("rerun_compact", True)))
+                   compact=bool(cfg.tracking.get("rerun_compact", True)),
+                   video=cfg.tracking.get("video") if cfg.env.get("family") == "locomotion"
+                   else None)
 
     def _open(self, blueprint: rrb.Blueprint, spawn: bool) -> None:
         self._live = False
@@ -249,12 +256,11 @@ class RerunSink(Sink):
             self._behaviour.period_start(r.get("task_params"), p)
 
     def _episodes(self, r: dict, time_ns: int) -> None:
-        """Test episodes at a period's end: navigation paths now. The hook for rendered
-        episodes (MuJoCo: ``frames`` of ``render_mode="rgb_array"``) goes here too."""
+        """Test episodes at a period's end: navigation paths, MuJoCo video."""
         self._gi = int(r.get("global_iteration", self._gi))
         self._set_time(self._gi, time_ns)
-        if self._behaviour is not None and r.get("paths"):
-            self._behaviour.episodes(r)
+        if self._behaviour is not None:
+            self._behaviour.episodes(r, time_ns)
 
     def _summary(self, s: dict, time_ns: int) -> None:
         self._gi = int(s.get("iterations", self._gi))
@@ -297,6 +303,8 @@ class RerunSink(Sink):
         if self._logger is not None:
             self._logger.removeHandler(self._handler)
         self._send_train()
+        if self._behaviour is not None:
+            self._behaviour.close()  # the video's OpenGL context
         if self._live:
             try:
                 self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self._viewer_ok else 0.0)
