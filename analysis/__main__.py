@@ -1,6 +1,7 @@
 """Command line: ``python -m analysis tables|figures|alphas|sigmas|export [--runs DIR]
 [--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``,
-``python -m analysis compare RUNS [-o FILE] [--spawn]``."""
+``python -m analysis compare RUNS [-o FILE] [--spawn]``, ``python -m analysis features
+[--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``)."""
 
 from __future__ import annotations
 
@@ -114,6 +115,10 @@ def _other_command(argv: list[str]) -> int | None:
         text, _ = kd_lambda_rule(load_runs(ap_l.parse_args(argv[1:]).runs).runs)
         print(text, end="")
         return 0
+    if argv[:1] == ["features"]:  # python -m analysis features: context.features, blind
+        from analysis.feature_options import main as features_main
+
+        return features_main(argv[1:])
     if argv[:1] == ["status"]:  # python -m analysis status SWEEP_DIR
         from analysis.status import main as status_main
 

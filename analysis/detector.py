@@ -10,22 +10,27 @@ import numpy as np
 
 
 def detector_assignments(features: np.ndarray, sigma: float, alphas: Sequence[float],
-                         chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+                         chunk: int = 64,
+                         scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(z, K): the assignments (A, T) and the number of contexts (A,) that
     ``CRPContextDetector(alpha, sigma)`` gives over ``features`` (T, d), for every alpha.
 
     SPEC 2.2, steps 1-5, vectorised over the alphas (``chunk`` at a time); tested to give the
-    detector's very assignments.
+    detector's very assignments. ``scales`` (T, d): the per-dimension divisors of the
+    distances at each step, as ``StandardizedCRPDetector`` has them after observing task t
+    (``context.features=standardized``); None: the paper's Euclidean distance.
     """
     x_all = np.asarray(features, dtype=np.float64)
     a = np.asarray(alphas, dtype=np.float64)
     if (a < 0).any():
         raise ValueError("alphas must be >= 0")
-    parts = [_detect(x_all, sigma, a[i:i + chunk]) for i in range(0, len(a), chunk)]
+    sc = None if scales is None else np.asarray(scales, dtype=np.float64)
+    parts = [_detect(x_all, sigma, a[i:i + chunk], sc) for i in range(0, len(a), chunk)]
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray,
+            scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     t_max, d = x_all.shape
     n_a = len(a)
     with np.errstate(divide="ignore"):  # alpha = 0: log 0 = -inf never opens a context
@@ -44,7 +49,7 @@ def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray) -> tuple[np.ndarray,
         mk = mu[:, :kmax + 1]  # a view; slot kmax is spare (a new context of the largest K)
         valid = np.arange(kmax + 1)[None, :] < k[:, None]
         diff = x - mk
-        sq = (diff**2).sum(axis=2)
+        sq = (diff**2).sum(axis=2) if scales is None else ((diff / scales[t]) ** 2).sum(axis=2)
         # 2. log-weights of the K existing contexts and a new one; p = softmax
         with np.errstate(divide="ignore"):
             log_w = np.where(valid, np.log(m[:, :kmax + 1]) - sq / (2 * var), -np.inf)
@@ -65,7 +70,9 @@ def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray) -> tuple[np.ndarray,
         k = k + new
         # 5. z = the nearest centroid after the update (lowest index on a tie), m_z += 1
         valid = np.arange(kmax + 1)[None, :] < k[:, None]
-        dist = np.where(valid, ((mk - x) ** 2).sum(axis=2), np.inf)
+        near = ((mk - x) ** 2).sum(axis=2) if scales is None else \
+            (((x - mk) / scales[t]) ** 2).sum(axis=2)
+        dist = np.where(valid, near, np.inf)
         z[:, t] = dist.argmin(axis=1)
         m[rows, z[:, t]] += 1.0
     return z, k

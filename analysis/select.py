@@ -143,14 +143,17 @@ class BlindChoice:
 
 def choose_sigma_alpha(feature_sets: Sequence[np.ndarray],
                        sigmas: Sequence[float] = SIGMA_GRID,
-                       alphas: Sequence[float] = ALPHA_GRID) -> BlindChoice:
+                       alphas: Sequence[float] = ALPHA_GRID,
+                       scale_sets: Sequence[np.ndarray] | None = None) -> BlindChoice:
     """The rule on ``feature_sets`` (one (T, d) sequence per learning seed).
 
     Every grid (sigma, alpha) is scored by the mean over the feature sets of
     :func:`partition_score` of the detector's partition. Among the settings with the highest
     score: sigma = the one nearest (in log) to the fitted sigma of their partitions, alpha =
     the middle (median grid index) of those at that sigma. Takes features only: no label can
-    enter.
+    enter. ``scale_sets``: per feature set the (T, d) scales of ``context.features=
+    standardized`` (the detector divides by them step by step; partitions are scored on
+    x / scales[-1]).
     """
     sigmas, alphas = tuple(float(s) for s in sigmas), tuple(float(a) for a in alphas)
     scores = np.zeros((len(sigmas), len(alphas)))
@@ -159,11 +162,12 @@ def choose_sigma_alpha(feature_sets: Sequence[np.ndarray],
     for f, x in enumerate(feature_sets):
         seen: dict[bytes, tuple[float, float]] = {}  # partition -> (score, fitted sigma)
         for i, s in enumerate(sigmas):
-            z, k = detector_assignments(x, s, alphas)
+            scl = None if scale_sets is None else scale_sets[f]
+            z, k = detector_assignments(x, s, alphas, scales=scl)
             for j, zj in enumerate(z):
                 key = zj.tobytes()  # labels in order of first appearance: canonical
                 if key not in seen:
-                    seen[key] = partition_score(x, zj)
+                    seen[key] = partition_score(x if scl is None else x / scl[-1], zj)
                 sc, sg = seen[key]
                 scores[i, j] += sc / len(feature_sets)
                 fitted[i, j] += sg / len(feature_sets)

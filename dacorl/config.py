@@ -80,11 +80,19 @@ class TasksConfig:
     min_center_distance: float = 0.2
 
 
+#: context.features: mean (Eq. 6, the paper's) or standardized (dacorl/context/standardize.py)
+CONTEXT_FEATURES = ("mean", "standardized")
+
+
 @dataclass
 class ContextConfig:
     alpha: float = 0.5
     sigma: float = 0.25
     feature_episodes: int = 16
+    # the CRP detector's feature space: "mean" = Eq. 6 as SPEC 2.2 pins it; "standardized" =
+    # each dimension divided by the std of the exploration observations seen so far (a
+    # label-free extension, docs/hyperparameters.md "Feature scaling on locomotion")
+    features: str = "mean"
 
 
 @dataclass
@@ -181,6 +189,7 @@ RANGES: tuple[tuple[str, Callable, str], ...] = (
     ("context.alpha", lambda v: v >= 0, ">= 0"),
     ("context.sigma", lambda v: v > 0, "> 0"),
     ("context.feature_episodes", lambda v: v >= 1, ">= 1"),
+    ("context.features", lambda v: v in CONTEXT_FEATURES, f"one of {', '.join(CONTEXT_FEATURES)}"),
     ("method.kd_lambda", lambda v: 0 <= v <= 1, "in [0, 1]"),
     ("method.num_contexts", lambda v: v == "auto" or _is_count(v), "auto or an integer >= 1"),
     ("method.ewc_trigger", lambda v: v in ("period", "shift"), "one of period, shift"),

@@ -18,6 +18,10 @@ from dacorl.files import write_atomic
 IDENTITY = "run_identity.json"
 #: keys that change how a run is watched or started, not what it computes
 VOLATILE = ("progress", "tracking", "resume")
+#: keys added to the config after runs were recorded without them, with the value that computes
+#: what those runs computed: a record without the key matches this value (and only this one),
+#: so a run begun at an older commit resumes unless the option is actually changed
+ADDED_KEYS: dict[str, object] = {"context.features": "mean"}
 
 
 def experiment_config(cfg) -> dict:
@@ -38,6 +42,8 @@ def _flat(d, prefix: str = "") -> dict[str, object]:
 def differences(recorded: dict, current: dict) -> list[str]:
     """``key: recorded -> current`` for every dotted key whose value differs."""
     a, b = _flat(recorded), _flat(current)
+    for d in (a, b):
+        d.update({k: v for k, v in ADDED_KEYS.items() if k not in d})
     return [f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
             for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
 

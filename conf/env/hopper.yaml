@@ -17,6 +17,10 @@ tasks:
 # (features only, learning seeds 0-4) is most probable under its own CRP mixture (python -m
 # analysis sigmas; docs/hyperparameters.md). Mean K_T / ARI there 20.2 / 0.21; on the tables'
 # tasks.seed=0 18.6 / 0.19. Was 0.3 / 0.5 (a rule that read K = 4).
+# The blind rule between feature options (python -m analysis features; docs/hyperparameters.md
+# "Feature scaling on locomotion") picks context.features=standardized here, with
+# context.sigma=0.0316228 context.alpha=1e-118 (K_T / ARI 11.2 / 0.61 on tasks.seed=1, 12.2 / 0.54 on 0);
+# a named option on the command line: the default stays the paper's Eq. 6 feature.
 context:
   sigma: 0.0316228
   alpha: 5.62341e-32

@@ -39,9 +39,7 @@ class CRPContextDetector:
 
     def posterior(self, x: np.ndarray) -> np.ndarray:
         """p over the K existing contexts and the potential new one (last entry), Eqs. 8-9."""
-        x = np.asarray(x, dtype=np.float64)
-        mu = self.centroids
-        sq = ((x - mu) ** 2).sum(axis=1)
+        sq = self._sq(np.asarray(x, dtype=np.float64))
         with np.errstate(divide="ignore"):  # log(0) = -inf: alpha = 0 never opens a context
             log_w = np.append(np.log(self.counts) - sq / (2 * self.sigma**2), np.log(self.alpha))
         log_w -= log_w.max()  # in log space: 112-dim features underflow otherwise
@@ -79,9 +77,14 @@ class CRPContextDetector:
             raise RuntimeError("infer() before any assign(): no context exists yet")
         return self._nearest(np.asarray(x, dtype=np.float64).ravel())
 
+    def _sq(self, x: np.ndarray) -> np.ndarray:
+        """Squared distances of x to every centroid (K,) (a subclass may rescale them:
+        dacorl.context.standardize)."""
+        return ((x - self.centroids) ** 2).sum(axis=1)
+
     def _nearest(self, x: np.ndarray) -> int:
         # argmin returns the lowest index on a tie, as pinned.
-        return int(np.argmin(((self.centroids - x) ** 2).sum(axis=1)))
+        return int(np.argmin(self._sq(x)))
 
     def state_dict(self) -> dict:
         return {"alpha": self.alpha, "sigma": self.sigma, "mu": self.centroids.tolist(),

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dacorl.context import CRPContextDetector, OracleContexts, SingleContext
+from dacorl.context import OracleContexts, SingleContext
+from dacorl.context.standardize import make_detector
 from dacorl.methods.cdkd import SequentialKMeans, resolve_num_contexts
 from dacorl.methods.compose import ComposedMethod
 from dacorl.methods.contexts import (
@@ -33,7 +34,8 @@ def _per_family(cfg, key: str):
 
 # ---- context models --------------------------------------------------------------------------
 def _crp(cfg, act_dim, rng):
-    return FeatureContexts(CRPContextDetector(cfg.context.alpha, cfg.context.sigma))
+    c = cfg.context
+    return FeatureContexts(make_detector(c.get("features", "mean"), c.alpha, c.sigma))
 
 
 def _labels(cfg, act_dim, rng):

@@ -84,6 +84,9 @@ class FeatureContexts(ContextModel):
 
     def assign(self, exploration, label):
         feature = None if exploration is None else exploration.features[0]
+        observe = getattr(self.model, "observe", None)  # context.features=standardized
+        if observe is not None:
+            observe(exploration)
         if self.labelled:
             return self.model.assign(feature, label)
         return self.model.assign(feature)
