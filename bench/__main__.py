@@ -1,12 +1,16 @@
 """Benchmarks, measured side by side in one process with one torch thread.
 
-    python -m bench                 # navigation: iteration vs. its network-math floor
+    python -m bench                 # navigation: iteration vs. its network-math floor, and
+                                    # a HalfCheetah iteration and test vs. independent floors
+    python -m bench --mujoco        # the HalfCheetah floors alone (about a minute)
+    python -m bench --mujoco --floors hopper halfcheetah ant --floor-repeats 7
     python -m bench --envs navigation_type1 navigation_type3 --repeats 30
     python -m bench --envs hopper halfcheetah ant     # MuJoCo: where an iteration's time goes
     python -m bench --logging       # also the cost of logging a protocol=quick run
 
 Navigation envs are timed by bench.navigation, MuJoCo envs by bench.locomotion (half the
-repeats, at least 5) and ``--logging`` by bench.logging_cost; a table, or ``--json``.
+repeats, at least 5), the ``--floors`` envs by bench.mujoco_floors against bench.floors and
+``--logging`` by bench.logging_cost; a table, or ``--json``.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import argparse
 import json
 
 from bench import navigation
+from bench.mujoco_floors import bench_floors, print_floors
 from bench.navigation import bench_navigation
 
 LOCOMOTION = ("hopper", "halfcheetah", "ant")
@@ -24,9 +29,16 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m bench",
                                  description=f"{__doc__}\n{navigation.__doc__}",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--envs", nargs="+", default=["navigation_type1"],
-                    help="navigation_type1/2/3 and/or hopper halfcheetah ant")
+    ap.add_argument("--envs", nargs="+", default=None,
+                    help="navigation_type1/2/3 and/or hopper halfcheetah ant (default: "
+                    "navigation_type1, none with --mujoco)")
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--floors", nargs="*", default=["halfcheetah"], choices=LOCOMOTION,
+                    help="MuJoCo envs whose iteration and test are timed against independent "
+                    "floors (bench.floors); none with an empty list")
+    ap.add_argument("--floor-repeats", type=int, default=5)
+    ap.add_argument("--mujoco", action="store_true",
+                    help="only the --floors benchmark (no navigation unless --envs names it)")
     ap.add_argument("--logging", action="store_true",
                     help="also the cost of both sinks for a quick run's records")
     ap.add_argument("--quick-wall-s", type=float, default=None,
@@ -35,7 +47,8 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _print_table(results: list[dict], loco: list[dict], logging_cost: dict | None) -> None:
+def _print_table(results: list[dict], loco: list[dict], floors: list[dict],
+                 logging_cost: dict | None) -> None:
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
         for k, v in r["median_ms"].items():
@@ -51,6 +64,8 @@ def _print_table(results: list[dict], loco: list[dict], logging_cost: dict | Non
               f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
               f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
               f"{r['sync_vector_env_us_per_step']:.0f}")
+    for r in floors:
+        print_floors(r)
     if logging_cost:
         c = logging_cost
         print(f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
@@ -62,6 +77,8 @@ def main(argv: list[str] | None = None) -> None:
     """Run the benchmarks the flags pick and print their figures (a table, or JSON)."""
     ap = _parser()
     args = ap.parse_args(argv)
+    if args.envs is None:  # navigation_type1 unless --mujoco
+        args.envs = [] if args.mujoco else ["navigation_type1"]
     bad = [e for e in args.envs if not e.startswith("navigation_type") and e not in LOCOMOTION]
     if bad:
         ap.error(f"--envs: unknown {bad}; allowed: navigation_type1/2/3, {', '.join(LOCOMOTION)}")
@@ -72,16 +89,17 @@ def main(argv: list[str] | None = None) -> None:
 
         loco = [bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs
                 if e in LOCOMOTION]
+    floors = [bench_floors(e, args.floor_repeats) for e in args.floors]
     logging_cost = None
     if args.logging:
         from bench.logging_cost import bench_logging
 
         logging_cost = bench_logging(args.quick_wall_s)
     if args.json:
-        print(json.dumps({"navigation": results, "locomotion": loco, "logging": logging_cost},
-                         indent=2))
+        print(json.dumps({"navigation": results, "locomotion": loco, "floors": floors,
+                          "logging": logging_cost}, indent=2))
         return
-    _print_table(results, loco, logging_cost)
+    _print_table(results, loco, floors, logging_cost)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from threadpoolctl import threadpool_limits
 from dacorl.algos.ppo import PPO
 from dacorl.config import PPOConfig
 from dacorl.envs.base import AugmentedBatch
-from dacorl.envs.locomotion import LocomotionFamily, quiet_mujoco
+from dacorl.envs.locomotion import LocomotionDynamics, LocomotionFamily, quiet_mujoco
 from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import collect
 
@@ -69,7 +69,9 @@ def _replay_physics(family: LocomotionFamily, qpos0: np.ndarray, qvel0: np.ndarr
 def _full_physics(family: LocomotionFamily, rng: np.random.Generator,
                   horizon: int = 100) -> float:
     """Seconds of 16 x ``horizon`` mj_step from reset states with uniform random actions."""
-    dyn = family.make_dynamics(np.full((BATCH, 1), family.spec.v_max / 2), rng)
+    # one MjData per episode (the family's Hopper and HalfCheetah run on mujoco.batch instead)
+    dyn = LocomotionDynamics(family.name, family.model, np.full((BATCH, 1),
+                                                                family.spec.v_max / 2), rng)
     dyn.reset()
     m, fs, ant = family.model, family.spec.frame_skip, family.name == "ant"
     actions = rng.uniform(-1.0, 1.0, size=(horizon, BATCH, family.act_dim))

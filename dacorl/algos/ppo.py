@@ -54,9 +54,11 @@ class LinearFeatureBaseline:
         self.ridge = ridge
         self.weights: np.ndarray | None = None
 
-    def fit(self, obs: np.ndarray, returns: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """Ridge least squares ``(X^T X + ridge I) w = X^T G`` over the valid steps."""
-        x = baseline_features(obs)[mask]
+    def fit(self, obs: np.ndarray, returns: np.ndarray, mask: np.ndarray,
+            features: np.ndarray | None = None) -> np.ndarray:
+        """Ridge least squares ``(X^T X + ridge I) w = X^T G`` over the valid steps
+        (``features``: ``baseline_features(obs)``, if the caller has them already)."""
+        x = (baseline_features(obs) if features is None else features)[mask]
         y = returns[mask]
         xtx, xty = x.T @ x, x.T @ y
         if not (np.isfinite(xtx).all() and np.isfinite(xty).all()):
@@ -79,11 +81,11 @@ class LinearFeatureBaseline:
         self.weights = w
         return w
 
-    def predict(self, obs: np.ndarray) -> np.ndarray:
+    def predict(self, obs: np.ndarray, features: np.ndarray | None = None) -> np.ndarray:
         """Values (H, B) of observations (H, B, obs_dim)."""
         if self.weights is None:
             return np.zeros(obs.shape[:2])
-        return baseline_features(obs) @ self.weights
+        return (baseline_features(obs) if features is None else features) @ self.weights
 
 
 def gae(rewards: np.ndarray, values: np.ndarray, mask: np.ndarray, gamma: float,
@@ -135,8 +137,9 @@ class PPO:
 
         # 1-2. returns and the baseline refitted on this batch
         returns = rollout.discounted_returns(cfg.gamma)
-        self.baseline.fit(rollout.obs, returns, m)
-        values = self.baseline.predict(rollout.obs) * m
+        feats = baseline_features(rollout.obs)  # once, for the fit and the values
+        self.baseline.fit(rollout.obs, returns, m, feats)
+        values = self.baseline.predict(rollout.obs, feats) * m
         g_valid, v_valid = returns[m], values[m]
         var_g = g_valid.var()
         explained = float(1.0 - (g_valid - v_valid).var() / var_g) if var_g > 0 else 0.0
@@ -170,10 +173,10 @@ class PPO:
                     [p.grad for p in params if p.grad is not None])
             self.opt.step()
 
-            with torch.no_grad():
-                ratio = torch.exp(log_ratio)
-                approx_kl = ((ratio - 1) - log_ratio).mean()
-                clip_fraction = ((ratio - 1).abs() > cfg.clip).float().mean()
+        with torch.no_grad():  # the last epoch's statistics (its forward, before its step)
+            ratio = torch.exp(log_ratio)
+            approx_kl = ((ratio - 1) - log_ratio).mean()
+            clip_fraction = ((ratio - 1).abs() > cfg.clip).float().mean()
 
         log_std = self.policy.heads[head].log_std.detach()
         entropy = float(log_std.sum() + 0.5 * len(log_std) * (1.0 + math.log(2 * math.pi)))

@@ -3,7 +3,9 @@
 ``hopper``, ``halfcheetah`` and ``ant`` load the model XMLs shipped with gymnasium. One
 :class:`LocomotionDynamics` serves both the batched simulator (one ``MjModel``, B ``MjData``,
 observations and rewards in numpy, inactive episodes not stepped) and the single-task gymnasium
-env :class:`LocomotionEnv` (B = 1), so there is one implementation of the dynamics.
+env :class:`LocomotionEnv` (B = 1), so there is one implementation of the dynamics. The
+family's Hopper and HalfCheetah batches run the same class on MuJoCo's batch API instead of B
+``MjData`` (:mod:`dacorl.envs.locomotion_batch`: one C call per step, bit-identical).
 
 Semantics (the task parameter is the target velocity ``v_g``):
 
@@ -107,6 +109,19 @@ def load_model(name: str) -> mujoco.MjModel:
         return mujoco.MjModel.from_xml_path(os.path.join(ASSETS, SPECS[name].xml))
 
 
+def reset_draws(m: mujoco.MjModel, spec, size: int,
+                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The initial (qpos, qvel) of ``size`` episodes, gymnasium's v5 reset noise: every
+    simulator draws them here, so the same generator gives the same states in each."""
+    noise = spec.reset_noise
+    qpos = m.qpos0 + rng.uniform(-noise, noise, size=(size, m.nq))
+    if spec.gaussian_qvel_noise:
+        qvel = noise * rng.standard_normal((size, m.nv))
+    else:
+        qvel = rng.uniform(-noise, noise, size=(size, m.nv))
+    return qpos, qvel
+
+
 class LocomotionDynamics(BatchDynamics):
     """B episodes of one model, each with its own target velocity ``params[b, 0]``.
 
@@ -115,15 +130,8 @@ class LocomotionDynamics(BatchDynamics):
 
     def __init__(self, name: str, model: mujoco.MjModel, params: np.ndarray,
                  rng: np.random.Generator):
-        self.name = name
-        self.spec = SPECS[name]
-        self.model = model
-        self.rng = rng
-        self.v_goal = np.asarray(params, dtype=np.float64).reshape(len(params), -1)[:, 0].copy()
-        b = len(self.v_goal)
-        self.size = b
-        self.dt = model.opt.timestep * self.spec.frame_skip
-        self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._init_common(name, model, params, rng)
+        b = self.size
         self.datas = [mujoco.MjData(model) for _ in range(b)]
         # Cached views into each MjData (they stay valid as long as the MjData lives); fetching
         # them anew per step costs more than the copies themselves.
@@ -136,6 +144,17 @@ class LocomotionDynamics(BatchDynamics):
         self.qvel = np.zeros((b, model.nv))
         self.torso_xpos = np.zeros((b, 3))
         self.cfrc = np.zeros((b, model.nbody * 6))
+
+    def _init_common(self, name: str, model: mujoco.MjModel, params: np.ndarray,
+                     rng: np.random.Generator) -> None:
+        self.name = name
+        self.spec = SPECS[name]
+        self.model = model
+        self.rng = rng
+        self.v_goal = np.asarray(params, dtype=np.float64).reshape(len(params), -1)[:, 0].copy()
+        b = self.size = len(self.v_goal)
+        self.dt = model.opt.timestep * self.spec.frame_skip
+        self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
         self.x = np.zeros(b)  # the forward position v_x is measured on
         self.v_x = np.zeros(b)  # forward velocity of the last step
         self._ant = name == "ant"
@@ -182,13 +201,8 @@ class LocomotionDynamics(BatchDynamics):
 
     # ---- BatchDynamics -------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        m, s, b = self.model, self.spec, self.size
-        noise = s.reset_noise
-        qpos = m.qpos0 + self.rng.uniform(-noise, noise, size=(b, m.nq))
-        if s.gaussian_qvel_noise:
-            qvel = noise * self.rng.standard_normal((b, m.nv))
-        else:
-            qvel = self.rng.uniform(-noise, noise, size=(b, m.nv))
+        m = self.model
+        qpos, qvel = reset_draws(m, self.spec, self.size, self.rng)
         for i, d in enumerate(self.datas):
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos[i]
@@ -233,6 +247,12 @@ class LocomotionFamily(TaskFamily):
         self.action_high = np.ones(self.act_dim)
 
     def make_dynamics(self, params: np.ndarray, rng: np.random.Generator) -> LocomotionDynamics:
+        """Hopper and HalfCheetah on MuJoCo's batch API (bit-identical, one C call per step:
+        :mod:`dacorl.envs.locomotion_batch`), Ant on one ``MjData`` per episode."""
+        from dacorl.envs.locomotion_batch import BATCHED, BatchLocomotionDynamics
+
+        if self.name in BATCHED:
+            return BatchLocomotionDynamics(self.name, self.model, params, rng)
         return LocomotionDynamics(self.name, self.model, params, rng)
 
 

@@ -33,8 +33,11 @@ def families():
 
 
 def dynamics(family, goals, seed=0) -> LocomotionDynamics:
-    return family.make_dynamics(np.asarray(goals, dtype=float).reshape(-1, 1),
-                                np.random.default_rng(seed))
+    """The simulator with one ``MjData`` per episode (what the gymnasium env steps); the
+    family's batched one is checked against it in test_locomotion_batch.py."""
+    return LocomotionDynamics(family.name, family.model,
+                              np.asarray(goals, dtype=float).reshape(-1, 1),
+                              np.random.default_rng(seed))
 
 
 # ---- dimensions ------------------------------------------------------------------------------
