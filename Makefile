@@ -73,6 +73,7 @@ bench: setup
 
 lint: setup
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 # Fault injection on smoke runs (launch/faults.py): SIGKILL, SIGTERM, corrupt and planted
 # checkpoints, two processes, a full disk (a tmpfs, as root); prints case/expected/observed.

@@ -19,9 +19,13 @@ from analysis.select import Context
 from analysis.style import ENVS, K_VALUES, NAVIGATION, TABLE3_EXPERIMENT
 
 DEFAULT_RUNS = "outputs"
-DEFAULT_OUT = {"tables": "outputs/paper/tables", "figures": "outputs/paper/figures",
-               "alphas": "outputs/paper/tables", "sigmas": str(PUBLISHED),
-               "export": str(PUBLISHED)}
+DEFAULT_OUT = {
+    "tables": "outputs/paper/tables",
+    "figures": "outputs/paper/figures",
+    "alphas": "outputs/paper/tables",
+    "sigmas": str(PUBLISHED),
+    "export": str(PUBLISHED),
+}
 
 
 def _load(args, out: Path, cache: Path | None):
@@ -31,16 +35,19 @@ def _load(args, out: Path, cache: Path | None):
         root = Path(args.runs)
         if is_results_dir(root):
             return load_results(root), str(root)
-        return (load_runs(root, cache_dir=cache, exclude=[out]) if root.exists() else None), \
-            str(root)
+        return (load_runs(root, cache_dir=cache, exclude=[out]) if root.exists() else None), str(
+            root
+        )
     root = Path(DEFAULT_RUNS)
     if root.exists() and discover(root, exclude=[out]):
         return load_runs(root, cache_dir=cache, exclude=[out]), DEFAULT_RUNS
     if is_results_dir(PUBLISHED):
         rs = load_results(PUBLISHED)
         where = os.path.relpath(PUBLISHED)
-        print(f"{DEFAULT_RUNS}/ holds no runs: using the committed results in {where}/ "
-              f"({len(rs.runs)} runs; --runs DIR reads others)")
+        print(
+            f"{DEFAULT_RUNS}/ holds no runs: using the committed results in {where}/ "
+            f"({len(rs.runs)} runs; --runs DIR reads others)"
+        )
         return rs, where
     return None, DEFAULT_RUNS
 
@@ -51,8 +58,9 @@ def _context(args, out: Path, need_runs: bool = True):
     args.runs_used = where
     det = detection_results(list(ENVS), cache)
     runs = rs.runs if rs is not None else load_runs_empty()
-    return rs, Context(runs=runs, defaults=det["defaults"], intervals=det["intervals"],
-                       protocol=args.protocol)
+    return rs, Context(
+        runs=runs, defaults=det["defaults"], intervals=det["intervals"], protocol=args.protocol
+    )
 
 
 def load_runs_empty():
@@ -66,12 +74,15 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
     missing (also written to <out>/missing.txt)."""
     lines = []
     if rs is not None and rs.duplicates:
-        lines.append(f"{len(rs.duplicates)} run(s) repeat the config of another and were "
-                     "counted once:")
+        lines.append(
+            f"{len(rs.duplicates)} run(s) repeat the config of another and were counted once:"
+        )
         lines += [f"  {a} (same as {b})" for a, b in rs.duplicates]
     if rs is not None and rs.unreadable:
-        lines.append(f"{len(rs.unreadable)} run directory(ies) hold no config yet (just "
-                     "started) and were skipped:")
+        lines.append(
+            f"{len(rs.unreadable)} run directory(ies) hold no config yet (just "
+            "started) and were skipped:"
+        )
         lines += [f"  {p}" for p in rs.unreadable]
     if rs is not None and rs.broken:
         lines.append(f"{len(rs.broken)} run directory(ies) cannot be read and were left out:")
@@ -102,9 +113,11 @@ def _other_command(argv: list[str]) -> int | None:
     if argv[:1] == ["report"]:  # python -m analysis report [--check]
         from analysis.report import main as report_main
 
-        ap_r = argparse.ArgumentParser(prog="python -m analysis report",
-                                       description="bring the tables quoted in "
-                                       "analysis/REPORT.md up to date with analysis/results")
+        ap_r = argparse.ArgumentParser(
+            prog="python -m analysis report",
+            description="bring the tables quoted in "
+            "analysis/REPORT.md up to date with analysis/results",
+        )
         ap_r.add_argument("--check", action="store_true", help="only check; exit 1 if stale")
         return report_main(check=ap_r.parse_args(argv[1:]).check)
     if argv[:1] == ["lambdas"]:  # python -m analysis lambdas RUNS_DIR: the kd_lambda rule
@@ -132,26 +145,43 @@ def _other_command(argv: list[str]) -> int | None:
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
-    ap.add_argument("command", choices=("tables", "figures", "alphas", "sigmas", "export"),
-                    help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
-                         "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
-                         "sweeps (conf/experiment/table3_contexts_type*.yaml); sigmas: the "
-                         "blind rule that chooses each env's context.sigma and context.alpha "
-                         "on tasks.seed=1, checked on tasks.seed 1, 0, 2 "
-                         "(sigma_selection.{md,json}; docs/hyperparameters.md); export: the "
-                         "compact results of the finished runs (default --out "
-                         "analysis/results)")
-    ap.add_argument("--runs", default=None, help="tree of run directories, or a results "
-                    "directory (default: outputs, or the committed analysis/results when "
-                    "outputs holds no runs)")
-    ap.add_argument("--out", default=None, help="output directory (default: "
-                    "outputs/paper/tables or outputs/paper/figures)")
-    ap.add_argument("--protocol", default=None, help="use runs of this protocol only "
-                    "(default: per table the most faithful one present: paper, quick, smoke)")
+    ap.add_argument(
+        "command",
+        choices=("tables", "figures", "alphas", "sigmas", "export"),
+        help="tables: Tables I-VIII (md, tex, csv) and runs.csv; figures: "
+        "Figs. 3-10 (pdf, png); alphas: the alpha per K_T for the Table III "
+        "sweeps (conf/experiment/table3_contexts_type*.yaml); sigmas: the "
+        "blind rule that chooses each env's context.sigma and context.alpha "
+        "on tasks.seed=1, checked on tasks.seed 1, 0, 2 "
+        "(sigma_selection.{md,json}; docs/hyperparameters.md); export: the "
+        "compact results of the finished runs (default --out "
+        "analysis/results)",
+    )
+    ap.add_argument(
+        "--runs",
+        default=None,
+        help="tree of run directories, or a results "
+        "directory (default: outputs, or the committed analysis/results when "
+        "outputs holds no runs)",
+    )
+    ap.add_argument(
+        "--out",
+        default=None,
+        help="output directory (default: outputs/paper/tables or outputs/paper/figures)",
+    )
+    ap.add_argument(
+        "--protocol",
+        default=None,
+        help="use runs of this protocol only "
+        "(default: per table the most faithful one present: paper, quick, smoke)",
+    )
     ap.add_argument("--cache", default=None, help="cache directory (default: <out>/.cache)")
     ap.add_argument("--no-cache", action="store_true", help="parse everything afresh")
-    ap.add_argument("--include-partial", action="store_true", help="export: also runs that "
-                    "have not finished (flagged in the tables)")
+    ap.add_argument(
+        "--include-partial",
+        action="store_true",
+        help="export: also runs that have not finished (flagged in the tables)",
+    )
     return ap
 
 
@@ -166,12 +196,17 @@ def _alphas(args, out: Path) -> int:
             if a is None:
                 print(f"  {env} K_T={k}: no alpha on the grid gives it on any seed")
                 continue
-            hits = [s for s, v in sorted(iv.items(), key=lambda x: int(x[0]))
-                    if str(k) in v and v[str(k)][0] <= a <= v[str(k)][1]]
+            hits = [
+                s
+                for s, v in sorted(iv.items(), key=lambda x: int(x[0]))
+                if str(k) in v and v[str(k)][0] <= a <= v[str(k)][1]
+            ]
             r0 = iv.get("0", {}).get(str(k))
             r0 = "-" if r0 is None else f"[{r0[0]:g}, {r0[1]:g}]"
-            print(f"  {env} K_T={k}: alpha {a:g} (K_T={k} on seeds {','.join(hits)}; "
-                  f"seed 0 range {r0})")
+            print(
+                f"  {env} K_T={k}: alpha {a:g} (K_T={k} on seeds {','.join(hits)}; "
+                f"seed 0 range {r0})"
+            )
         ks = [k for k, a in zip(K_VALUES, alphas, strict=True) if a is not None]
         vals = ",".join(f"{a:g}" for a in alphas if a is not None)
         print(f"{TABLE3_EXPERIMENT[env]}: K_T {ks} -> context.alpha: {vals}")
@@ -185,8 +220,7 @@ def _sigmas(args, out: Path, t0: float) -> int:
     cache = None if args.no_cache else Path(args.cache or out / ".cache")
     rows = blind_selection(compose_env_defaults(list(ENVS)), cache_dir=cache)
     (out / "sigma_selection.json").write_text(json.dumps(rows, indent=1) + "\n")
-    md = "# Choosing context.sigma and context.alpha blind\n\n" + \
-        blind_selection_markdown(rows)
+    md = "# Choosing context.sigma and context.alpha blind\n\n" + blind_selection_markdown(rows)
     (out / "sigma_selection.md").write_text(md)
     print(md)
     print(f"({time.perf_counter() - t0:.0f} s)")
@@ -204,15 +238,22 @@ def _export(args, out: Path, ap: argparse.ArgumentParser) -> int:
         print(f"refused: {runs / path}: {why}", file=sys.stderr)
     for path, why in rs.broken:
         print(f"skipped: {runs / path}: {why}", file=sys.stderr)
-    print(f"{ex.added} run(s) from {runs} exported to {out}"
-          + (f", {ex.kept} already there kept" if ex.kept else "")
-          + (f"; {ex.partial} partial run(s) left out (--include-partial keeps them)"
-             if ex.partial else "")
-          + (f"; {len(ex.refused)} refused (not from a clean commit on main)"
-             if ex.refused else "")
-          + (f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, "
-             "skipped" if rs.unreadable else "")
-          + (f"; {len(rs.broken)} run(s) that cannot be read skipped" if rs.broken else ""))
+    print(
+        f"{ex.added} run(s) from {runs} exported to {out}"
+        + (f", {ex.kept} already there kept" if ex.kept else "")
+        + (
+            f"; {ex.partial} partial run(s) left out (--include-partial keeps them)"
+            if ex.partial
+            else ""
+        )
+        + (f"; {len(ex.refused)} refused (not from a clean commit on main)" if ex.refused else "")
+        + (
+            f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, skipped"
+            if rs.unreadable
+            else ""
+        )
+        + (f"; {len(rs.broken)} run(s) that cannot be read skipped" if rs.broken else "")
+    )
     return 0
 
 
@@ -236,8 +277,10 @@ def _tables_or_figures(args, out: Path, t0: float) -> int:
         written = write_figures(ctx, rs, out)
     extra = partial_commands(ctx)
     n = 0 if rs is None else len(rs.runs)
-    print(f"{len(written)} files in {out} from {n} run(s) under {args.runs_used} "
-          f"({time.perf_counter() - t0:.1f} s)")
+    print(
+        f"{len(written)} files in {out} from {n} run(s) under {args.runs_used} "
+        f"({time.perf_counter() - t0:.1f} s)"
+    )
     _report(rs, ctx, out, extra)
     return 0
 

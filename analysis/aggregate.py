@@ -44,8 +44,10 @@ from analysis.style import BASELINES, ENV_LABELS, METHOD_LABELS, METHODS, MUJOCO
 REPS = 2_000  # bootstrap resamples (rliable's default for profiles)
 SEED = 0  # numpy's global generator, which rliable draws from, is seeded with it per call
 LEVEL = 0.95
-FAMILIES = (("navigation", "Navigation (Table I)", NAVIGATION),
-            ("mujoco", "MuJoCo (Table II)", MUJOCO))
+FAMILIES = (
+    ("navigation", "Navigation (Table I)", NAVIGATION),
+    ("mujoco", "MuJoCo (Table II)", MUJOCO),
+)
 TAUS = np.linspace(-0.5, 1.5, 81)  # the performance profile's thresholds
 METRIC = "R_bar_ave"
 
@@ -101,8 +103,9 @@ class Family:
     seeds: dict[str, list[int]]
     left_out: dict[str, str]  # method -> why it is not aggregated
     point: dict[str, tuple[float, float]] = field(default_factory=dict)  # (IQM, mean)
-    interval: dict[str, tuple[tuple[float, float], tuple[float, float]]] = \
-        field(default_factory=dict)
+    interval: dict[str, tuple[tuple[float, float], tuple[float, float]]] = field(
+        default_factory=dict
+    )
     poi: dict[str, tuple[float, float, float]] = field(default_factory=dict)  # vs DaCoRL
 
     @property
@@ -139,9 +142,12 @@ def family(ctx: Context, key: str, title: str, envs, reps: int = REPS) -> Family
             fam.left_out[m] = "no seed with runs on every env"
             continue
         lo_hi = [scale[e] for e in scored]
-        fam.scores[m] = np.array([[(by_env[e][s] - lo) / (hi - lo)
-                                   for e, (lo, hi) in zip(scored, lo_hi, strict=True)]
-                                  for s in seeds])
+        fam.scores[m] = np.array(
+            [
+                [(by_env[e][s] - lo) / (hi - lo) for e, (lo, hi) in zip(scored, lo_hi, strict=True)]
+                for s in seeds
+            ]
+        )
         fam.seeds[m] = seeds
     _estimate(fam, reps)
     return fam
@@ -163,18 +169,22 @@ def _estimate(fam: Family, reps: int) -> None:
         return np.array([metrics.aggregate_iqm(s), metrics.aggregate_mean(s)])
 
     with _seeded():
-        point, ci = library.get_interval_estimates(fam.scores, iqm_mean, reps=reps,
-                                                   confidence_interval_size=LEVEL)
+        point, ci = library.get_interval_estimates(
+            fam.scores, iqm_mean, reps=reps, confidence_interval_size=LEVEL
+        )
     for m in fam.scores:
         fam.point[m] = (float(point[m][0]), float(point[m][1]))
-        fam.interval[m] = ((float(ci[m][0][0]), float(ci[m][1][0])),
-                           (float(ci[m][0][1]), float(ci[m][1][1])))
+        fam.interval[m] = (
+            (float(ci[m][0][0]), float(ci[m][1][0])),
+            (float(ci[m][0][1]), float(ci[m][1][1])),
+        )
     if "dacorl" not in fam.scores:
         return
     pairs = {m: [fam.scores["dacorl"], fam.scores[m]] for m in fam.scores if m != "dacorl"}
     with _seeded():
-        point, ci = library.get_interval_estimates(pairs, poi, reps=reps,
-                                                   confidence_interval_size=LEVEL)
+        point, ci = library.get_interval_estimates(
+            pairs, poi, reps=reps, confidence_interval_size=LEVEL
+        )
     for m in pairs:
         fam.poi[m] = (float(point[m]), float(ci[m][0][0]), float(ci[m][1][0]))
 
@@ -204,14 +214,26 @@ def _ci(p: float, lo: float, hi: float) -> str:
 def _rows(fam: Family) -> list[dict]:
     out = []
     for m in METHODS:
-        row = {"family": fam.key, "method": m, "label": METHOD_LABELS[m],
-               "protocol": fam.protocol, "envs": len(fam.envs),
-               "seeds": ";".join(map(str, fam.seeds.get(m, []))),
-               "runs": fam.n_runs.get(m, 0), "left_out": fam.left_out.get(m, "")}
+        row = {
+            "family": fam.key,
+            "method": m,
+            "label": METHOD_LABELS[m],
+            "protocol": fam.protocol,
+            "envs": len(fam.envs),
+            "seeds": ";".join(map(str, fam.seeds.get(m, []))),
+            "runs": fam.n_runs.get(m, 0),
+            "left_out": fam.left_out.get(m, ""),
+        }
         if m in fam.point:
             (iq_lo, iq_hi), (mn_lo, mn_hi) = fam.interval[m]
-            row.update(iqm=fam.point[m][0], iqm_low=iq_lo, iqm_high=iq_hi,
-                       mean=fam.point[m][1], mean_low=mn_lo, mean_high=mn_hi)
+            row.update(
+                iqm=fam.point[m][0],
+                iqm_low=iq_lo,
+                iqm_high=iq_hi,
+                mean=fam.point[m][1],
+                mean_low=mn_lo,
+                mean_high=mn_hi,
+            )
         if m in fam.poi:
             row.update(poi=fam.poi[m][0], poi_low=fam.poi[m][1], poi_high=fam.poi[m][2])
         out.append(row)
@@ -222,43 +244,72 @@ def _scale_note(fam: Family) -> str:
     if not fam.scale:
         return "no env has runs of two methods: nothing to normalise"
     return "score 0 / 1 = R̄_ave " + "; ".join(
-        f"{ENV_LABELS[e]} {lo:.2f} / {hi:.2f}" for e, (lo, hi) in fam.scale.items())
+        f"{ENV_LABELS[e]} {lo:.2f} / {hi:.2f}" for e, (lo, hi) in fam.scale.items()
+    )
 
 
 def to_markdown(fams: list[Family]) -> str:
-    out = ["# Aggregate performance over envs and seeds (rliable)", "",
-           "Normalised R̄_ave per env: 0 = the lowest, 1 = the highest per-method mean of the "
-           "methods not told the labels (the Oracle is scored on the same scale, not part of "
-           "it), so it reads run results only; a relative scale: it ranks methods, it does not "
-           "say how good any is. IQM: the mean of the middle 50% of all (env x seed) runs' "
-           f"scores. Intervals: {100 * LEVEL:.0f}% stratified bootstrap (runs resampled "
-           f"within each env, {REPS:,} resamples, percentile). P(DaCoRL > X): the probability "
-           "that a random run of DaCoRL beats one of X, averaged over envs. A description of "
-           "the runs at the tables' protocol, not a verdict (the claims ledger makes those). "
-           "Made with the rliable library (Agarwal et al., 2021).", ""]
+    out = [
+        "# Aggregate performance over envs and seeds (rliable)",
+        "",
+        "Normalised R̄_ave per env: 0 = the lowest, 1 = the highest per-method mean of the "
+        "methods not told the labels (the Oracle is scored on the same scale, not part of "
+        "it), so it reads run results only; a relative scale: it ranks methods, it does not "
+        "say how good any is. IQM: the mean of the middle 50% of all (env x seed) runs' "
+        f"scores. Intervals: {100 * LEVEL:.0f}% stratified bootstrap (runs resampled "
+        f"within each env, {REPS:,} resamples, percentile). P(DaCoRL > X): the probability "
+        "that a random run of DaCoRL beats one of X, averaged over envs. A description of "
+        "the runs at the tables' protocol, not a verdict (the claims ledger makes those). "
+        "Made with the rliable library (Agarwal et al., 2021).",
+        "",
+    ]
     for fam in fams:
-        out += [f"## {fam.title}", "",
-                f"Protocol `{fam.protocol}`; envs: "
-                + (", ".join(ENV_LABELS[e] for e in fam.envs) or "none") + "; "
-                + _scale_note(fam) + ".", "",
-                "| method | runs (envs x seeds) | IQM [95% CI] | mean [95% CI] | "
-                "P(DaCoRL > method) [95% CI] |", "|:--|:-:|:-:|:-:|:-:|"]
+        out += [
+            f"## {fam.title}",
+            "",
+            f"Protocol `{fam.protocol}`; envs: "
+            + (", ".join(ENV_LABELS[e] for e in fam.envs) or "none")
+            + "; "
+            + _scale_note(fam)
+            + ".",
+            "",
+            "| method | runs (envs x seeds) | IQM [95% CI] | mean [95% CI] | "
+            "P(DaCoRL > method) [95% CI] |",
+            "|:--|:-:|:-:|:-:|:-:|",
+        ]
         for r in _rows(fam):
             if r["left_out"]:
                 out.append(f"| {r['label']} | - | {r['left_out']} | | |")
                 continue
             p = _ci(r["poi"], r["poi_low"], r["poi_high"]) if "poi" in r else "-"
-            out.append(f"| {r['label']} | {r['runs']} ({r['envs']} x "
-                       f"{len(r['seeds'].split(';'))}) | "
-                       f"{_ci(r['iqm'], r['iqm_low'], r['iqm_high'])} | "
-                       f"{_ci(r['mean'], r['mean_low'], r['mean_high'])} | {p} |")
+            out.append(
+                f"| {r['label']} | {r['runs']} ({r['envs']} x "
+                f"{len(r['seeds'].split(';'))}) | "
+                f"{_ci(r['iqm'], r['iqm_low'], r['iqm_high'])} | "
+                f"{_ci(r['mean'], r['mean_low'], r['mean_high'])} | {p} |"
+            )
         out.append("")
     return "\n".join(out)
 
 
-CSV_COLUMNS = ("family", "method", "protocol", "envs", "seeds", "runs", "iqm", "iqm_low",
-               "iqm_high", "mean", "mean_low", "mean_high", "poi", "poi_low", "poi_high",
-               "left_out")
+CSV_COLUMNS = (
+    "family",
+    "method",
+    "protocol",
+    "envs",
+    "seeds",
+    "runs",
+    "iqm",
+    "iqm_low",
+    "iqm_high",
+    "mean",
+    "mean_low",
+    "mean_high",
+    "poi",
+    "poi_low",
+    "poi_high",
+    "left_out",
+)
 
 
 def to_csv(fams: list[Family]) -> str:
@@ -267,39 +318,57 @@ def to_csv(fams: list[Family]) -> str:
     w.writerow(CSV_COLUMNS)
     for fam in fams:
         for r in _rows(fam):
-            w.writerow(["" if r.get(k) is None else repr(r[k]) if isinstance(r[k], float)
-                        else r[k] for k in CSV_COLUMNS])
+            w.writerow(
+                [
+                    "" if r.get(k) is None else repr(r[k]) if isinstance(r[k], float) else r[k]
+                    for k in CSV_COLUMNS
+                ]
+            )
     return buf.getvalue()
 
 
 def to_latex(fams: list[Family]) -> str:
-    lines = ["% Aggregate performance (rliable), generated by `python -m analysis tables`.",
-             "% Needs \\usepackage{booktabs}.", "\\begin{table}[!t]", "\\centering",
-             "\\caption{Aggregate normalised $\\bar{\\mathcal{R}}_{ave}$ over envs and seeds: "
-             "IQM and mean with 95\\% stratified-bootstrap intervals, and the probability "
-             "that DaCoRL improves on each method.}", "\\label{table:aggregate}",
-             "\\begin{tabular}{llccc}", "\\toprule",
-             "Envs & Method & IQM & Mean & $P(\\mathrm{DaCoRL} > X)$ \\\\"]
+    lines = [
+        "% Aggregate performance (rliable), generated by `python -m analysis tables`.",
+        "% Needs \\usepackage{booktabs}.",
+        "\\begin{table}[!t]",
+        "\\centering",
+        "\\caption{Aggregate normalised $\\bar{\\mathcal{R}}_{ave}$ over envs and seeds: "
+        "IQM and mean with 95\\% stratified-bootstrap intervals, and the probability "
+        "that DaCoRL improves on each method.}",
+        "\\label{table:aggregate}",
+        "\\begin{tabular}{llccc}",
+        "\\toprule",
+        "Envs & Method & IQM & Mean & $P(\\mathrm{DaCoRL} > X)$ \\\\",
+    ]
     for fam in fams:
         lines.append("\\midrule")
         for r in _rows(fam):
-            env = fam.title.split(" (")[0] + f" ({fam.protocol})" \
-                if r["method"] == METHODS[0] else ""
+            env = (
+                fam.title.split(" (")[0] + f" ({fam.protocol})" if r["method"] == METHODS[0] else ""
+            )
             if r["left_out"]:
-                lines.append(f"{env} & {r['label']} & \\multicolumn{{3}}{{c}}{{"
-                             f"\\textit{{{r['left_out']}}}}} \\\\")
+                lines.append(
+                    f"{env} & {r['label']} & \\multicolumn{{3}}{{c}}{{"
+                    f"\\textit{{{r['left_out']}}}}} \\\\"
+                )
                 continue
             p = _ci(r["poi"], r["poi_low"], r["poi_high"]) if "poi" in r else "$-$"
-            lines.append(f"{env} & {r['label']} & {_ci(r['iqm'], r['iqm_low'], r['iqm_high'])}"
-                         f" & {_ci(r['mean'], r['mean_low'], r['mean_high'])} & {p} \\\\")
+            lines.append(
+                f"{env} & {r['label']} & {_ci(r['iqm'], r['iqm_low'], r['iqm_high'])}"
+                f" & {_ci(r['mean'], r['mean_low'], r['mean_high'])} & {p} \\\\"
+            )
     lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}", ""]
     return "\n".join(lines)
 
 
 def write_aggregate(ctx: Context, out) -> list:
     fams = build(ctx)
-    files = {"aggregate.md": to_markdown(fams), "aggregate.csv": to_csv(fams),
-             "aggregate.tex": to_latex(fams)}
+    files = {
+        "aggregate.md": to_markdown(fams),
+        "aggregate.csv": to_csv(fams),
+        "aggregate.tex": to_latex(fams),
+    }
     for name, text in files.items():
         (out / name).write_text(text)
     return [out / n for n in files]

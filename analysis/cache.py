@@ -62,9 +62,10 @@ def _record(entry: dict, flat: dict[str, np.ndarray]) -> RunRecord:
         size = int(np.prod(shape))
         if not 0 <= start <= start + size <= flat[name].size:
             raise ValueError("not a record")
-        arr[k] = flat[name][start:start + size].reshape(shape).copy()
-    if not isinstance(plain["config"], dict) or any(a.dtype.kind not in "iuf"
-                                                    for a in arr.values()):
+        arr[k] = flat[name][start : start + size].reshape(shape).copy()
+    if not isinstance(plain["config"], dict) or any(
+        a.dtype.kind not in "iuf" for a in arr.values()
+    ):
         raise ValueError("not a record")
     if plain["summary"] is not None and summary_problem(plain["summary"]) is not None:
         raise ValueError("not a summary")

@@ -36,8 +36,14 @@ from dacorl.files import write_atomic
 REPO = Path(__file__).resolve().parent.parent
 CONF = REPO / "conf"
 #: sources whose change invalidates cached detection results
-_CODE = ("dacorl/context", "dacorl/tasks.py", "dacorl/streams.py", "dacorl/envs/base.py",
-         "dacorl/envs/navigation.py", "dacorl/rollout.py")
+_CODE = (
+    "dacorl/context",
+    "dacorl/tasks.py",
+    "dacorl/streams.py",
+    "dacorl/envs/base.py",
+    "dacorl/envs/navigation.py",
+    "dacorl/rollout.py",
+)
 SEEDS = (0, 1, 2, 3, 4)
 #: the task sequence hyperparameters are chosen on; the tables use the env default (0)
 SELECTION_TASKS_SEED = 1
@@ -46,23 +52,46 @@ CACHE_VERSION = 2  # 2: intervals on the log-alpha grid, the linear grid's besid
 LINEAR = "linear"
 #: the analysis sources behind the cached detection results
 _OWN = [Path(__file__).resolve().with_name(n) for n in ("detection.py", "study.py", "grids.py")]
-__all__ = ["ALPHA_MAX", "ALPHA_STEP", "CACHE_VERSION", "LINEAR", "LOG_ALPHA_MAX",
-           "LOG_ALPHA_MIN", "PER_DECADE", "SEEDS", "SELECTION_TASKS_SEED", "Detection",
-           "DetectionStudy", "choose_alpha", "code_key", "compose_env_defaults", "decades",
-           "detection_results", "grid_key", "linear_grid", "log_grid"]
+__all__ = [
+    "ALPHA_MAX",
+    "ALPHA_STEP",
+    "CACHE_VERSION",
+    "LINEAR",
+    "LOG_ALPHA_MAX",
+    "LOG_ALPHA_MIN",
+    "PER_DECADE",
+    "SEEDS",
+    "SELECTION_TASKS_SEED",
+    "Detection",
+    "DetectionStudy",
+    "choose_alpha",
+    "code_key",
+    "compose_env_defaults",
+    "decades",
+    "detection_results",
+    "grid_key",
+    "linear_grid",
+    "log_grid",
+]
 _REEXPORTED = (_sig6,)  # private, importable from here as before the split
 
 
 def grid_key() -> str:
-    return (f"log{LOG_ALPHA_MIN}:{LOG_ALPHA_MAX}x{PER_DECADE}"
-            f"-lin{ALPHA_STEP:g}:{ALPHA_MAX:g}")
+    return f"log{LOG_ALPHA_MIN}:{LOG_ALPHA_MAX}x{PER_DECADE}-lin{ALPHA_STEP:g}:{ALPHA_MAX:g}"
 
 
 def _digest(paths: list[Path]) -> str:
     h = hashlib.sha1()
     for p in paths:
-        files = sorted(f for f in p.rglob("*") if f.is_file() and f.suffix in (".py", ".yaml")
-                       and "__pycache__" not in f.parts) if p.is_dir() else [p]
+        files = (
+            sorted(
+                f
+                for f in p.rglob("*")
+                if f.is_file() and f.suffix in (".py", ".yaml") and "__pycache__" not in f.parts
+            )
+            if p.is_dir()
+            else [p]
+        )
         for f in files:
             if f.exists():
                 h.update(f.relative_to(REPO).as_posix().encode())
@@ -91,15 +120,18 @@ def compose_env_defaults(envs: list[str]) -> dict[str, dict]:
             if not (CONF / "env" / f"{env}.yaml").exists():
                 continue
             cfg = compose("config", overrides=[f"env={env}"])
-            out[env] = {"context": OmegaConf.to_container(cfg.context),
-                        "tasks": OmegaConf.to_container(cfg.tasks),
-                        "env": OmegaConf.to_container(cfg.env)}
+            out[env] = {
+                "context": OmegaConf.to_container(cfg.context),
+                "tasks": OmegaConf.to_container(cfg.tasks),
+                "env": OmegaConf.to_container(cfg.env),
+            }
     GlobalHydra.instance().clear()
     return out
 
 
-def detection_results(envs: list[str], cache_dir: Path | None,
-                      seeds: tuple[int, ...] = SEEDS) -> dict:
+def detection_results(
+    envs: list[str], cache_dir: Path | None, seeds: tuple[int, ...] = SEEDS
+) -> dict:
     """Env defaults and alpha intervals per env and learning seed, cached by code, conf and
     grids.
 
@@ -109,8 +141,7 @@ def detection_results(envs: list[str], cache_dir: Path | None,
     :func:`linear_grid`.
     """
     # these files too (not in code_key: select.py's feature cache needs no refresh for them)
-    key = (f"{code_key()}-{_digest(_OWN)}-{grid_key()}-"
-           f"{'_'.join(envs)}-{'_'.join(map(str, seeds))}")
+    key = f"{code_key()}-{_digest(_OWN)}-{grid_key()}-{'_'.join(envs)}-{'_'.join(map(str, seeds))}"
     file = None if cache_dir is None else Path(cache_dir) / f"detection-v{CACHE_VERSION}.json"
     if file is not None and file.exists():
         try:
@@ -127,10 +158,13 @@ def detection_results(envs: list[str], cache_dir: Path | None,
         if d["env"].get("family") != "navigation":
             continue  # Table VII and Fig. 8 are navigation only
         studies = {s: DetectionStudy(d, s) for s in seeds}
-        intervals[env] = {str(s): {str(k): v for k, v in st.intervals().items()}
-                          for s, st in studies.items()}
-        linear[env] = {str(s): {str(k): v for k, v in st.intervals(grid=lin).items()}
-                       for s, st in studies.items()}
+        intervals[env] = {
+            str(s): {str(k): v for k, v in st.intervals().items()} for s, st in studies.items()
+        }
+        linear[env] = {
+            str(s): {str(k): v for k, v in st.intervals(grid=lin).items()}
+            for s, st in studies.items()
+        }
     intervals[LINEAR] = linear
     out = {"key": key, "defaults": defaults, "intervals": intervals}
     if file is not None:
@@ -139,8 +173,9 @@ def detection_results(envs: list[str], cache_dir: Path | None,
     return out
 
 
-def choose_alpha(intervals_by_seed: dict[str, dict[str, list[float]]], k: int,
-                 grid: np.ndarray | None = None) -> float | None:
+def choose_alpha(
+    intervals_by_seed: dict[str, dict[str, list[float]]], k: int, grid: np.ndarray | None = None
+) -> float | None:
     """An alpha of ``grid`` (default :func:`log_grid`, the grid of the intervals) giving
     K_T = k for as many learning seeds as possible; among those, the one nearest (in log
     alpha) the log-middle of seed 0's interval (of the first seed reaching k if seed 0 does
@@ -154,8 +189,9 @@ def choose_alpha(intervals_by_seed: dict[str, dict[str, list[float]]], k: int,
         return None
     grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
     # the ends are grid points (exact in JSON); the slack only absorbs a printed rounding
-    hits = sum(((grid >= lo * (1 - 1e-9)) & (grid <= hi * (1 + 1e-9))).astype(int)
-               for lo, hi in spans)
+    hits = sum(
+        ((grid >= lo * (1 - 1e-9)) & (grid <= hi * (1 + 1e-9))).astype(int) for lo, hi in spans
+    )
     best = grid[hits == hits.max()]
     ref = intervals_by_seed.get("0", {}).get(str(k)) or spans[0]
     if ref[0] <= 0:

@@ -9,9 +9,13 @@ from collections.abc import Sequence
 import numpy as np
 
 
-def detector_assignments(features: np.ndarray, sigma: float, alphas: Sequence[float],
-                         chunk: int = 64,
-                         scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def detector_assignments(
+    features: np.ndarray,
+    sigma: float,
+    alphas: Sequence[float],
+    chunk: int = 64,
+    scales: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(z, K): the assignments (A, T) and the number of contexts (A,) that
     ``CRPContextDetector(alpha, sigma)`` gives over ``features`` (T, d), for every alpha.
 
@@ -25,12 +29,13 @@ def detector_assignments(features: np.ndarray, sigma: float, alphas: Sequence[fl
     if (a < 0).any():
         raise ValueError("alphas must be >= 0")
     sc = None if scales is None else np.asarray(scales, dtype=np.float64)
-    parts = [_detect(x_all, sigma, a[i:i + chunk], sc) for i in range(0, len(a), chunk)]
+    parts = [_detect(x_all, sigma, a[i : i + chunk], sc) for i in range(0, len(a), chunk)]
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray,
-            scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _detect(
+    x_all: np.ndarray, sigma: float, a: np.ndarray, scales: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     t_max, d = x_all.shape
     n_a = len(a)
     with np.errstate(divide="ignore"):  # alpha = 0: log 0 = -inf never opens a context
@@ -46,13 +51,13 @@ def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray,
     for t in range(1, t_max):
         x = x_all[t]
         kmax = int(k.max())
-        mk = mu[:, :kmax + 1]  # a view; slot kmax is spare (a new context of the largest K)
+        mk = mu[:, : kmax + 1]  # a view; slot kmax is spare (a new context of the largest K)
         valid = np.arange(kmax + 1)[None, :] < k[:, None]
         diff = x - mk
         sq = (diff**2).sum(axis=2) if scales is None else ((diff / scales[t]) ** 2).sum(axis=2)
         # 2. log-weights of the K existing contexts and a new one; p = softmax
         with np.errstate(divide="ignore"):
-            log_w = np.where(valid, np.log(m[:, :kmax + 1]) - sq / (2 * var), -np.inf)
+            log_w = np.where(valid, np.log(m[:, : kmax + 1]) - sq / (2 * var), -np.inf)
         log_w = np.concatenate([log_w, log_a[:, None]], axis=1)
         log_w -= log_w.max(axis=1, keepdims=True)
         w = np.exp(log_w)
@@ -62,7 +67,7 @@ def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray,
         # 4. mu_k <- mu_k + p_k / (m_k + p_k) (x - mu_k) for every existing context (a new
         # one, m = 0, lands on x itself)
         keep = np.where(valid, p[:, :-1], 0.0)
-        denom = m[:, :kmax + 1] + keep
+        denom = m[:, : kmax + 1] + keep
         with np.errstate(invalid="ignore", divide="ignore"):
             step = np.where(denom > 0, keep / denom, 0.0)
         mk += step[..., None] * diff
@@ -70,8 +75,11 @@ def _detect(x_all: np.ndarray, sigma: float, a: np.ndarray,
         k = k + new
         # 5. z = the nearest centroid after the update (lowest index on a tie), m_z += 1
         valid = np.arange(kmax + 1)[None, :] < k[:, None]
-        near = ((mk - x) ** 2).sum(axis=2) if scales is None else \
-            (((x - mk) / scales[t]) ** 2).sum(axis=2)
+        near = (
+            ((mk - x) ** 2).sum(axis=2)
+            if scales is None
+            else (((x - mk) / scales[t]) ** 2).sum(axis=2)
+        )
         dist = np.where(valid, near, np.inf)
         z[:, t] = dist.argmin(axis=1)
         m[rows, z[:, t]] += 1.0

@@ -29,8 +29,9 @@ def _sig6(x: float) -> float:
 
 
 @lru_cache(maxsize=8)
-def log_grid(log_min: float = LOG_ALPHA_MIN, log_max: float = LOG_ALPHA_MAX,
-             per_decade: int = PER_DECADE) -> np.ndarray:
+def log_grid(
+    log_min: float = LOG_ALPHA_MIN, log_max: float = LOG_ALPHA_MAX, per_decade: int = PER_DECADE
+) -> np.ndarray:
     """alpha = 0 (always K_T = 1), then 10**e for e = log_min, log_min + 1/per_decade, ...,
     log_max, each to 6 significant digits (still strictly increasing). Read-only."""
     n = int(round((log_max - log_min) * per_decade))

@@ -68,9 +68,12 @@ class Context:
         r = self._base(ENVS)  # the protocol is chosen over navigation and MuJoCo together
         if not r.empty:
             r = r[r["head_init"] == DEFAULT_HEAD_INIT]
-            alpha_ok = [row["method"] != "dacorl" or self.default_alpha(row["env"]) is None
-                        or math.isclose(row["alpha"], self.default_alpha(row["env"]))
-                        for _, row in r.iterrows()]
+            alpha_ok = [
+                row["method"] != "dacorl"
+                or self.default_alpha(row["env"]) is None
+                or math.isclose(row["alpha"], self.default_alpha(row["env"]))
+                for _, row in r.iterrows()
+            ]
             r = r[alpha_ok] if len(r) else r
         p = self.pick_protocol(r)
         if r.empty:
@@ -98,25 +101,30 @@ class Context:
         r = self._base(envs)
         if not r.empty:
             r = r[r["method"] == "dacorl"]
-            alpha_ok = [self.default_alpha(row["env"]) is None
-                        or math.isclose(row["alpha"], self.default_alpha(row["env"]))
-                        for _, row in r.iterrows()]
+            alpha_ok = [
+                self.default_alpha(row["env"]) is None
+                or math.isclose(row["alpha"], self.default_alpha(row["env"]))
+                for _, row in r.iterrows()
+            ]
             r = r[alpha_ok] if len(r) else r
         p = self.pick_protocol(r)
         return (r[r["protocol"] == p] if not r.empty else r), p
 
     # -- what is missing ---------------------------------------------------------------------
     def need_main(self, env: str, method: str, protocol: str) -> None:
-        self.missing.setdefault((MAIN_EXPERIMENT[env], protocol, "env", env, "method"),
-                                set()).add(method)
+        self.missing.setdefault((MAIN_EXPERIMENT[env], protocol, "env", env, "method"), set()).add(
+            method
+        )
 
     def need_alpha(self, env: str, alpha: float, protocol: str) -> None:
-        self.missing.setdefault((TABLE3_EXPERIMENT[env], protocol, None, None, "context.alpha"),
-                                set()).add(alpha)
+        self.missing.setdefault(
+            (TABLE3_EXPERIMENT[env], protocol, None, None, "context.alpha"), set()
+        ).add(alpha)
 
     def need_head_init(self, env: str, head_init: str, protocol: str) -> None:
-        self.missing.setdefault((FIG7_EXPERIMENT, protocol, "env", env, "head_init"),
-                                set()).add(head_init)
+        self.missing.setdefault((FIG7_EXPERIMENT, protocol, "env", env, "head_init"), set()).add(
+            head_init
+        )
 
     def commands(self) -> list[str]:
         """One sweep command per (experiment, protocol, fixed key): the runs that fill every
@@ -142,12 +150,10 @@ def _same_contexts_key(row: pd.Series) -> tuple:
     context assignments; a run without recorded assignments is only ever equal to itself."""
     assign = row.get("assignments")
     assign = assign if isinstance(assign, str) and assign else ("path", row["path"])
-    return (row["env"], row["seed"], row["protocol"], row["tasks_seed"], row["num_tasks"],
-            assign)
+    return (row["env"], row["seed"], row["protocol"], row["tasks_seed"], row["num_tasks"], assign)
 
 
-_ORDER = {**{m: i for i, m in enumerate(ALL_METHODS)},
-          **{h: i for i, h in enumerate(HEAD_INITS)}}
+_ORDER = {**{m: i for i, m in enumerate(ALL_METHODS)}, **{h: i for i, h in enumerate(HEAD_INITS)}}
 
 
 def _order(v):
@@ -167,9 +173,14 @@ def rerun_command(row: pd.Series) -> str:
     it came from an experiment sweep under <runs>/<experiment>/...)."""
     exp = row["path"].split("/", 1)[0]
     known = set(MAIN_EXPERIMENT.values()) | set(TABLE3_EXPERIMENT.values()) | {FIG7_EXPERIMENT}
-    opts = [f"protocol={row['protocol']}", f"env={row['env']}", f"method={row['method']}",
-            f"seed={row['seed']}", f"head_init={row['head_init']}",
-            f"context.alpha={_fmt(float(row['alpha']))}"]
+    opts = [
+        f"protocol={row['protocol']}",
+        f"env={row['env']}",
+        f"method={row['method']}",
+        f"seed={row['seed']}",
+        f"head_init={row['head_init']}",
+        f"context.alpha={_fmt(float(row['alpha']))}",
+    ]
     if exp in known:
         return " ".join(["python launch/train.py -m", f"+experiment={exp}", *opts])
     return " ".join(["python launch/train.py", *opts])

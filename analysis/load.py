@@ -33,9 +33,22 @@ from analysis.record import (
 )
 from analysis.run_metrics import ID_COLUMNS, _get, _ids, _nan, run_metrics
 
-__all__ = ["CACHE_VERSION", "ID_COLUMNS", "MCAP_NAME", "SUMMARY_NAME", "VOLATILE_KEYS",
-           "BrokenRun", "RunCache", "RunRecord", "RunSet", "UnreadableRun", "discover",
-           "load_runs", "parse_run", "run_metrics"]
+__all__ = [
+    "CACHE_VERSION",
+    "ID_COLUMNS",
+    "MCAP_NAME",
+    "SUMMARY_NAME",
+    "VOLATILE_KEYS",
+    "BrokenRun",
+    "RunCache",
+    "RunRecord",
+    "RunSet",
+    "UnreadableRun",
+    "discover",
+    "load_runs",
+    "parse_run",
+    "run_metrics",
+]
 #: private helpers importable from here as before the split
 _REEXPORTED = (_arr, _config_from_summary, _get, _ids, _iter_mcap, _nan, _stamp)
 
@@ -49,8 +62,11 @@ def discover(root: Path, exclude: list[Path] | None = None) -> list[Path]:
     skip = {Path(p).resolve() for p in exclude or []}
     found = []
     for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = sorted(d for d in dirnames if not d.startswith(".")
-                             and (Path(dirpath) / d).resolve() not in skip)
+        dirnames[:] = sorted(
+            d
+            for d in dirnames
+            if not d.startswith(".") and (Path(dirpath) / d).resolve() not in skip
+        )
         if MCAP_NAME in filenames or SUMMARY_NAME in filenames:
             found.append(Path(dirpath))
     return sorted(found)
@@ -76,11 +92,17 @@ class RunSet:
         for rec in self.records:
             n = len(rec.r_ave)
             if n:
-                frames.append(pd.DataFrame({"path": [rec.path] * n,
-                                            "global_iteration": rec.test_gi,
-                                            "period": rec.test_period,
-                                            "iteration": rec.test_iteration,
-                                            "R_ave": rec.r_ave}))
+                frames.append(
+                    pd.DataFrame(
+                        {
+                            "path": [rec.path] * n,
+                            "global_iteration": rec.test_gi,
+                            "period": rec.test_period,
+                            "iteration": rec.test_iteration,
+                            "R_ave": rec.r_ave,
+                        }
+                    )
+                )
         return self._with_ids(frames, ["global_iteration", "period", "iteration", "R_ave"])
 
     def train(self) -> pd.DataFrame:
@@ -89,10 +111,16 @@ class RunSet:
         for rec in self.records:
             n = len(rec.train_return)
             if n:
-                frames.append(pd.DataFrame({"path": [rec.path] * n,
-                                            "period": rec.train_period,
-                                            "iteration": rec.train_iteration,
-                                            "train_return": rec.train_return}))
+                frames.append(
+                    pd.DataFrame(
+                        {
+                            "path": [rec.path] * n,
+                            "period": rec.train_period,
+                            "iteration": rec.train_iteration,
+                            "train_return": rec.train_return,
+                        }
+                    )
+                )
         return self._with_ids(frames, ["period", "iteration", "train_return"])
 
     def _with_ids(self, frames: list[pd.DataFrame], cols: list[str]) -> pd.DataFrame:
@@ -100,7 +128,8 @@ class RunSet:
         if not frames:
             return pd.DataFrame(columns=[*ID_COLUMNS, *cols])
         return pd.concat(frames, ignore_index=True).merge(ids, on="path", how="left")[
-            [*ID_COLUMNS, *cols]]
+            [*ID_COLUMNS, *cols]
+        ]
 
     def record(self, path: str) -> RunRecord:
         return next(r for r in self.records if r.path == path)
@@ -108,25 +137,38 @@ class RunSet:
 
 def _better(a: RunRecord, b: RunRecord) -> bool:
     """Whether ``a`` should be kept over ``b`` (same config): finished, then longer."""
-    return (a.finished, not a.truncated, len(a.train_return)) > \
-        (b.finished, not b.truncated, len(b.train_return))
+    return (a.finished, not a.truncated, len(a.train_return)) > (
+        b.finished,
+        not b.truncated,
+        len(b.train_return),
+    )
 
 
 def _row(rec: RunRecord) -> dict:
     """The tidy row of one run: ids, metrics, flags and a status note for partial runs."""
     git = (rec.summary or {}).get("git") or {}
-    row = {**_ids(rec), **run_metrics(rec), "finished": rec.finished,
-           "truncated": rec.truncated, "commit": git.get("commit"),
-           "dirty": None if git.get("dirty") is None else str(git["dirty"]).lower()}
+    row = {
+        **_ids(rec),
+        **run_metrics(rec),
+        "finished": rec.finished,
+        "truncated": rec.truncated,
+        "commit": git.get("commit"),
+        "dirty": None if git.get("dirty") is None else str(git["dirty"]).lower(),
+    }
     row["partial"] = not rec.finished or rec.truncated
     notes = []
     if not rec.finished:
-        notes.append(f"no summary ({row['iterations_done']} iterations, "
-                     f"{row['periods_done']} periods recorded)")
+        notes.append(
+            f"no summary ({row['iterations_done']} iterations, "
+            f"{row['periods_done']} periods recorded)"
+        )
     if rec.truncated:
         error = rec.error or ""
-        notes.append(f"damaged MCAP ({error.removeprefix('damaged: ')})"
-                     if error.startswith("damaged: ") else f"truncated MCAP ({rec.error})")
+        notes.append(
+            f"damaged MCAP ({error.removeprefix('damaged: ')})"
+            if error.startswith("damaged: ")
+            else f"truncated MCAP ({rec.error})"
+        )
     row["status"] = "; ".join(notes) if notes else "complete"
     # the task-to-context assignment of every started period (Table III counts one run per
     # seed and assignment)
@@ -134,8 +176,11 @@ def _row(rec: RunRecord) -> dict:
     return row
 
 
-def load_runs(root: str | os.PathLike, cache_dir: str | os.PathLike | None = None,
-              exclude: list[Path] | None = None) -> RunSet:
+def load_runs(
+    root: str | os.PathLike,
+    cache_dir: str | os.PathLike | None = None,
+    exclude: list[Path] | None = None,
+) -> RunSet:
     """Every run under ``root``, deduplicated by config, as a :class:`RunSet`.
 
     ``runs`` columns: the identifying ones (:data:`ID_COLUMNS`), the metrics of
@@ -174,5 +219,11 @@ def load_runs(root: str | os.PathLike, cache_dir: str | os.PathLike | None = Non
     records = sorted(kept.values(), key=lambda r: r.path)
     rows = [_row(rec) for rec in records]
     runs = pd.DataFrame(rows) if rows else pd.DataFrame(columns=[*ID_COLUMNS, "R_bar_ave"])
-    return RunSet(root=root, records=records, duplicates=sorted(duplicates), runs=runs,
-                  unreadable=unreadable, broken=broken)
+    return RunSet(
+        root=root,
+        records=records,
+        duplicates=sorted(duplicates),
+        runs=runs,
+        unreadable=unreadable,
+        broken=broken,
+    )

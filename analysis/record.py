@@ -63,8 +63,16 @@ class RunRecord:
 
 
 #: the arrays of a :class:`RunRecord` (the rest of its fields are plain data)
-ARRAY_FIELDS = ("test_gi", "test_period", "test_iteration", "r_ave", "test_returns",
-                "train_period", "train_iteration", "train_return")
+ARRAY_FIELDS = (
+    "test_gi",
+    "test_period",
+    "test_iteration",
+    "r_ave",
+    "test_returns",
+    "train_period",
+    "train_iteration",
+    "train_return",
+)
 
 
 class UnreadableRun(ValueError):
@@ -95,11 +103,15 @@ def _config_from_summary(s: dict) -> dict:
     # num_tasks * iterations_per_task (dacorl/summary.py).
     n = len(s.get("true_contexts") or []) or None
     ipt = s.get("iterations") // n if n and isinstance(s.get("iterations"), int) else None
-    return {"env": {"name": s.get("env")}, "method": {"name": s.get("method")},
-            "seed": s.get("seed"), "tasks": {"seed": s.get("tasks_seed"), "num_tasks": n},
-            "protocol": {"name": s.get("protocol"), "iterations_per_task": ipt},
-            "head_init": {"name": s.get("head_init")},
-            "context": {"alpha": s.get("alpha"), "sigma": s.get("sigma")}}
+    return {
+        "env": {"name": s.get("env")},
+        "method": {"name": s.get("method")},
+        "seed": s.get("seed"),
+        "tasks": {"seed": s.get("tasks_seed"), "num_tasks": n},
+        "protocol": {"name": s.get("protocol"), "iterations_per_task": ipt},
+        "head_init": {"name": s.get("head_init")},
+        "context": {"alpha": s.get("alpha"), "sigma": s.get("sigma")},
+    }
 
 
 def _read_parts(run_dir: Path) -> tuple[dict, dict, bool, str | None]:
@@ -149,7 +161,7 @@ def _test_returns(tests: list[dict]) -> np.ndarray:
     width = max((len(x) for x in returns), default=0)
     ret = np.full((len(returns), width), np.nan)
     for i, x in enumerate(returns):
-        ret[i, :len(x)] = x
+        ret[i, : len(x)] = x
     return ret
 
 
@@ -168,19 +180,33 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
     else:
         summary = _summary_json(run_dir / SUMMARY_NAME)
     config = _config(meta, summary, rel)
-    tests, train, periods = topics.get("/test", []), topics.get("/train", []), \
-        topics.get("/period", [])
+    tests, train, periods = (
+        topics.get("/test", []),
+        topics.get("/train", []),
+        topics.get("/period", []),
+    )
     if not tests and summary is not None and not has_mcap:
         # summary-only run: its R_ave curve is all there is
-        tests = [{"global_iteration": g, "R_ave": r, "period": -1, "iteration": -1}
-                 for g, r in zip(summary["eval_iterations"], summary["R_ave"], strict=False)]
+        tests = [
+            {"global_iteration": g, "R_ave": r, "period": -1, "iteration": -1}
+            for g, r in zip(summary["eval_iterations"], summary["R_ave"], strict=False)
+        ]
     return RunRecord(
-        path=rel, config=config, summary=summary, has_mcap=has_mcap,
-        truncated=bool(has_mcap and truncated), error=error,
-        test_gi=_arr(tests, "global_iteration", int), test_period=_arr(tests, "period", int),
-        test_iteration=_arr(tests, "iteration", int), r_ave=_arr(tests, "R_ave"),
-        test_returns=_test_returns(tests), train_period=_arr(train, "period", int),
-        train_iteration=_arr(train, "iteration", int), train_return=_arr(train, "train_return"),
+        path=rel,
+        config=config,
+        summary=summary,
+        has_mcap=has_mcap,
+        truncated=bool(has_mcap and truncated),
+        error=error,
+        test_gi=_arr(tests, "global_iteration", int),
+        test_period=_arr(tests, "period", int),
+        test_iteration=_arr(tests, "iteration", int),
+        r_ave=_arr(tests, "R_ave"),
+        test_returns=_test_returns(tests),
+        train_period=_arr(train, "period", int),
+        train_iteration=_arr(train, "iteration", int),
+        train_return=_arr(train, "train_return"),
         contexts=[int(p["context"]) for p in periods],
         true_contexts=[int(p["true_context"]) for p in periods],
-        num_contexts=[int(p.get("num_contexts", 1)) for p in periods])
+        num_contexts=[int(p.get("num_contexts", 1)) for p in periods],
+    )

@@ -20,8 +20,7 @@ from pathlib import Path
 from analysis.results import PUBLISHED
 
 REPORT = PUBLISHED.parent / "REPORT.md"
-_BLOCK = re.compile(r"(<!-- include (?P<name>[^ ]+) -->\n)(?P<body>.*?)(<!-- /include -->)",
-                    re.S)
+_BLOCK = re.compile(r"(<!-- include (?P<name>[^ ]+) -->\n)(?P<body>.*?)(<!-- /include -->)", re.S)
 
 
 def quote(name: str, results: Path = PUBLISHED) -> str:
@@ -36,7 +35,7 @@ def quote(name: str, results: Path = PUBLISHED) -> str:
         lines = lines[1:]
     if "Beside the paper:" in lines:
         ours = next((x for x in lines if x.startswith("Ours:")), None)
-        rest = lines[lines.index("Beside the paper:") + 2:]
+        rest = lines[lines.index("Beside the paper:") + 2 :]
         lines = ([ours, ""] if ours else []) + rest
     return "\n".join(lines).rstrip("\n") + "\n"
 
@@ -50,8 +49,9 @@ def main(check: bool = False, report: Path = REPORT, results: Path = PUBLISHED) 
     new = render(text, results)
     if check:
         if new != text:
-            print(f"{report} quotes tables that differ from {results}: run python -m "
-                  "analysis report")
+            print(
+                f"{report} quotes tables that differ from {results}: run python -m analysis report"
+            )
             return 1
         print(f"{report}: every quoted table is the published one")
         return 0

@@ -58,8 +58,16 @@ def _write_gz(path: Path, text: str) -> None:
 
 def _commit() -> str | None:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                              cwd=PUBLISHED.parent, check=True).stdout.strip() or None
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"],
+                capture_output=True,
+                text=True,
+                cwd=PUBLISHED.parent,
+                check=True,
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.CalledProcessError):
         return None
 
@@ -103,12 +111,19 @@ def on_main(repo: Path = PUBLISHED.parent):
     def check(commit: str) -> bool:
         if commit not in known:
             try:
-                known[commit] = subprocess.run(
-                    ["git", "merge-base", "--is-ancestor", commit, "main"], cwd=repo,
-                    capture_output=True, timeout=30).returncode == 0
+                known[commit] = (
+                    subprocess.run(
+                        ["git", "merge-base", "--is-ancestor", commit, "main"],
+                        cwd=repo,
+                        capture_output=True,
+                        timeout=30,
+                    ).returncode
+                    == 0
+                )
             except (OSError, subprocess.SubprocessError):
                 known[commit] = False
         return known[commit]
+
     return check
 
 
@@ -124,9 +139,10 @@ class Exported:
 def _git_columns(runs: pd.DataFrame, summaries: dict) -> pd.DataFrame:
     """``runs`` with the commit and dirty flag its summaries record."""
     git = [(summaries.get(p) or {}).get("git") or {} for p in runs["path"]]
-    return runs.assign(commit=[g.get("commit") for g in git],
-                       dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower()
-                              for g in git])
+    return runs.assign(
+        commit=[g.get("commit") for g in git],
+        dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower() for g in git],
+    )
 
 
 def _publishable(rs: RunSet, include_partial: bool, commits_on_main):
@@ -166,8 +182,7 @@ def _merge_old(out: Path, new: _Tables) -> int:
     new.train = pd.concat([old.train(), new.train], ignore_index=True)
     new.tests = pd.concat([old.test_returns(), new.tests], ignore_index=True)
     new.duplicates = old.duplicates + new.duplicates
-    stored = {p: s for p, s in load_summaries(out).items()
-              if p in set(old.runs["path"][keep_old])}
+    stored = {p: s for p, s in load_summaries(out).items() if p in set(old.runs["path"][keep_old])}
     old_runs = old.runs[keep_old].copy()
     if "commit" not in old_runs:  # exports before 2026-12-16: provenance from summaries
         old_runs = _git_columns(old_runs, stored)
@@ -183,30 +198,48 @@ def _write(out: Path, t: _Tables, partial: int) -> list[Path]:
     curves = t.curves[t.curves["path"].isin(keep)][_CURVE_COLUMNS]
     train = t.train[t.train["path"].isin(keep)]
     train = train.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
-    train = pd.DataFrame({"run": train["path"].map(index), "iteration": train["iteration"],
-                          "train_return": train["train_return"]})[_TRAIN_COLUMNS]
+    train = pd.DataFrame(
+        {
+            "run": train["path"].map(index),
+            "iteration": train["iteration"],
+            "train_return": train["train_return"],
+        }
+    )[_TRAIN_COLUMNS]
     tests = t.tests[t.tests["path"].isin(keep)]
-    tests = pd.DataFrame({"run": tests["path"].map(index), "test": tests["test"],
-                          "returns": tests["returns"]}).sort_values(["run", "test"])
-    lines = [json.dumps({"path": p, "summary": t.summaries[p]}, sort_keys=True)
-             for p in sorted(keep) if p in t.summaries]
+    tests = pd.DataFrame(
+        {"run": tests["path"].map(index), "test": tests["test"], "returns": tests["returns"]}
+    ).sort_values(["run", "test"])
+    lines = [
+        json.dumps({"path": p, "summary": t.summaries[p]}, sort_keys=True)
+        for p in sorted(keep)
+        if p in t.summaries
+    ]
     write_atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
     _write_gz(out / CURVES, curves.to_csv(index=False))
     _write_gz(out / TRAIN, train.to_csv(index=False))
     _write_gz(out / TESTS, tests.to_csv(index=False))
     _write_gz(out / SUMMARIES, "".join(s + "\n" for s in lines))
-    manifest = {"format": FORMAT_VERSION, "runs": len(runs), "commit": _commit(),
-                "protocols": sorted(set(runs["protocol"])) if len(runs) else [],
-                "commits": sorted({c for c in runs["commit"] if isinstance(c, str)}),
-                "left_out_partial": partial,
-                # runs that repeat another's config (counted once): the report lists them
-                "duplicates": sorted({(a, b) for a, b in t.duplicates if b in keep})}
+    manifest = {
+        "format": FORMAT_VERSION,
+        "runs": len(runs),
+        "commit": _commit(),
+        "protocols": sorted(set(runs["protocol"])) if len(runs) else [],
+        "commits": sorted({c for c in runs["commit"] if isinstance(c, str)}),
+        "left_out_partial": partial,
+        # runs that repeat another's config (counted once): the report lists them
+        "duplicates": sorted({(a, b) for a, b in t.duplicates if b in keep}),
+    }
     write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
     return [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
 
 
-def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
-           commits_on_main=None, merge: bool = True) -> Exported:
+def export(
+    rs: RunSet,
+    out: str | os.PathLike,
+    include_partial: bool = False,
+    commits_on_main=None,
+    merge: bool = True,
+) -> Exported:
     """Write the results directory ``out`` from the runs ``rs``, merged into what it holds.
 
     Partial runs (still running, or killed) are left out unless ``include_partial``: a
@@ -218,9 +251,14 @@ def export(rs: RunSet, out: str | os.PathLike, include_partial: bool = False,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs, partial, summaries, refused = _publishable(rs, include_partial, commits_on_main)
-    t = _Tables(runs, rs.curves(), rs.train(), _test_returns(rs),
-                [(a, b) for a, b in rs.duplicates],
-                {p: _compact(s) for p, s in summaries.items()})
+    t = _Tables(
+        runs,
+        rs.curves(),
+        rs.train(),
+        _test_returns(rs),
+        [(a, b) for a, b in rs.duplicates],
+        {p: _compact(s) for p, s in summaries.items()},
+    )
     kept = _merge_old(out, t) if merge and is_results_dir(out) else 0
     files = _write(out, t, partial)
     return Exported(files, len(t.runs) - kept, kept, partial, refused)
@@ -239,21 +277,25 @@ def _test_returns(rs: RunSet) -> pd.DataFrame:
 class StoredRunSet(RunSet):
     """A :class:`RunSet` read back from a results directory (no per-run records)."""
 
-    def __init__(self, root: Path, runs: pd.DataFrame, curves: pd.DataFrame,
-                 train: pd.DataFrame, duplicates: list[tuple[str, str]],
-                 tests: pd.DataFrame | None = None):
+    def __init__(
+        self,
+        root: Path,
+        runs: pd.DataFrame,
+        curves: pd.DataFrame,
+        train: pd.DataFrame,
+        duplicates: list[tuple[str, str]],
+        tests: pd.DataFrame | None = None,
+    ):
         super().__init__(root=root, records=[], duplicates=duplicates, runs=runs)
         self._curves, self._train = curves, train
-        self._tests = pd.DataFrame(columns=["path", "test", "returns"]) if tests is None \
-            else tests
+        self._tests = pd.DataFrame(columns=["path", "test", "returns"]) if tests is None else tests
 
     def test_returns(self) -> pd.DataFrame:
         """path, test (index within the run), returns (the T values, space-separated)."""
         return self._tests
 
     def curves(self) -> pd.DataFrame:
-        return self._with_ids([self._curves], ["global_iteration", "period", "iteration",
-                                               "R_ave"])
+        return self._with_ids([self._curves], ["global_iteration", "period", "iteration", "R_ave"])
 
     def train(self) -> pd.DataFrame:
         return self._with_ids([self._train], ["period", "iteration", "train_return"])
@@ -264,11 +306,25 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
     path = Path(path)
     manifest = json.loads((path / MANIFEST).read_text())
     if manifest.get("format") != FORMAT_VERSION:
-        raise ValueError(f"{path / MANIFEST}: format {manifest.get('format')!r}, this "
-                         f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
-                         "python -m analysis export")
-    str_cols = {c: str for c in ("path", "env", "method", "protocol", "head_init", "status",
-                                 "commit", "dirty", "assignments")}
+        raise ValueError(
+            f"{path / MANIFEST}: format {manifest.get('format')!r}, this "
+            f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
+            "python -m analysis export"
+        )
+    str_cols = {
+        c: str
+        for c in (
+            "path",
+            "env",
+            "method",
+            "protocol",
+            "head_init",
+            "status",
+            "commit",
+            "dirty",
+            "assignments",
+        )
+    }
     runs = pd.read_csv(path / RUNS_CSV, dtype=str_cols, keep_default_na=True)
     if "status" in runs:
         runs["status"] = runs["status"].fillna("")
@@ -278,23 +334,35 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
         if "commit" not in runs:
             runs = _git_columns(runs, summaries)
         if "assignments" not in runs:
-            runs["assignments"] = [" ".join(map(str, (summaries.get(p) or {}).get(
-                "context_assignments") or [])) for p in runs["path"]]
+            runs["assignments"] = [
+                " ".join(map(str, (summaries.get(p) or {}).get("context_assignments") or []))
+                for p in runs["path"]
+            ]
     runs["assignments"] = runs["assignments"].fillna("")
     curves = pd.read_csv(path / CURVES, dtype={"path": str})
     train = pd.read_csv(path / TRAIN)
     paths = runs["path"].to_numpy()
-    train = pd.DataFrame({"path": paths[train["run"].to_numpy()] if len(train) else [],
-                          "period": -1, "iteration": train["iteration"],
-                          "train_return": train["train_return"]})
+    train = pd.DataFrame(
+        {
+            "path": paths[train["run"].to_numpy()] if len(train) else [],
+            "period": -1,
+            "iteration": train["iteration"],
+            "train_return": train["train_return"],
+        }
+    )
     missing = [c for c in ID_COLUMNS if c not in runs.columns]
     if missing:
         raise ValueError(f"{path / RUNS_CSV}: columns {missing} missing")
     tests = None
     if (path / TESTS).exists():  # exports before 2026-12-16 have no per-test returns
         t = pd.read_csv(path / TESTS, dtype={"returns": str}, keep_default_na=False)
-        tests = pd.DataFrame({"path": paths[t["run"].to_numpy()] if len(t) else [],
-                              "test": t["test"], "returns": t["returns"]})
+        tests = pd.DataFrame(
+            {
+                "path": paths[t["run"].to_numpy()] if len(t) else [],
+                "test": t["test"],
+                "returns": t["returns"],
+            }
+        )
     dup = [(a, b) for a, b in manifest.get("duplicates", [])]
     return StoredRunSet(path, runs, curves, train, dup, tests)
 

@@ -14,18 +14,42 @@ INTS, NUMBERS, MATRIX = "a list of integers", "a list of numbers", "a list of li
 
 #: every key of ``dacorl.summary.build_summary`` and its JSON type
 SUMMARY_KEYS: dict[str, str] = {
-    "env": STR, "method": STR, "seed": INT, "tasks_seed": INT, "protocol": STR, "algo": STR,
-    "head_init": STR, "alpha": NUMBER, "sigma": NUMBER, "assumes": OBJECT,
-    "R_bar_ave": NUMBER, "R_ave": NUMBERS, "eval_iterations": INTS,
-    "transfer_matrix": MATRIX, "forgetting": NUMBER, "initial_performance": NUMBER,
-    "generalization": NUMBER, "num_contexts": INT, "context_assignments": INTS,
-    "true_contexts": INTS, "ari": NUMBER, "episodes": OBJECT, "env_steps": INT,
-    "iterations": INT, "wall_time_s": NUMBER, "resumed_parts": INT, "git": OBJECT,
+    "env": STR,
+    "method": STR,
+    "seed": INT,
+    "tasks_seed": INT,
+    "protocol": STR,
+    "algo": STR,
+    "head_init": STR,
+    "alpha": NUMBER,
+    "sigma": NUMBER,
+    "assumes": OBJECT,
+    "R_bar_ave": NUMBER,
+    "R_ave": NUMBERS,
+    "eval_iterations": INTS,
+    "transfer_matrix": MATRIX,
+    "forgetting": NUMBER,
+    "initial_performance": NUMBER,
+    "generalization": NUMBER,
+    "num_contexts": INT,
+    "context_assignments": INTS,
+    "true_contexts": INTS,
+    "ari": NUMBER,
+    "episodes": OBJECT,
+    "env_steps": INT,
+    "iterations": INT,
+    "wall_time_s": NUMBER,
+    "resumed_parts": INT,
+    "git": OBJECT,
     "versions": OBJECT,
 }
 #: the episode counts of ``episodes`` (dacorl.run_state); the analysis reads every one
-EPISODE_KEYS: tuple[str, ...] = ("context_detection", "policy_learning", "evaluation",
-                                 "test_selection")
+EPISODE_KEYS: tuple[str, ...] = (
+    "context_detection",
+    "policy_learning",
+    "evaluation",
+    "test_selection",
+)
 
 
 def _is_int(v) -> bool:
@@ -55,8 +79,15 @@ def _is(kind: str, v) -> bool:
 
 
 def _json_type(v) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
-            list: "a list", dict: "an object", type(None): "null"}.get(type(v), type(v).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "an object",
+        type(None): "null",
+    }.get(type(v), type(v).__name__)
 
 
 def summary_problem(summary) -> str | None:

@@ -23,11 +23,26 @@ from analysis.detector import _detect, detector_assignments
 from analysis.inputs import _ORDER, Context, _env_order, _fmt, _order, rerun_command
 from analysis.sigma_report import blind_selection_markdown
 
-__all__ = ["ALPHA_GRID", "CHECK_TASKS_SEEDS", "LEARNING_SEEDS", "SELECTION_TASKS_SEED",
-           "SIGMA_GRID", "BlindChoice", "Context", "blind_selection", "blind_selection_markdown",
-           "choose_sigma_alpha", "crp_log_prior", "detection_check", "detector_assignments",
-           "gaussian_log_marginal", "partition_score", "profile_log_marginal", "rerun_command",
-           "select_and_check"]
+__all__ = [
+    "ALPHA_GRID",
+    "CHECK_TASKS_SEEDS",
+    "LEARNING_SEEDS",
+    "SELECTION_TASKS_SEED",
+    "SIGMA_GRID",
+    "BlindChoice",
+    "Context",
+    "blind_selection",
+    "blind_selection_markdown",
+    "choose_sigma_alpha",
+    "crp_log_prior",
+    "detection_check",
+    "detector_assignments",
+    "gaussian_log_marginal",
+    "partition_score",
+    "profile_log_marginal",
+    "rerun_command",
+    "select_and_check",
+]
 #: private helpers importable from here as before the split
 _REEXPORTED = (_ORDER, _detect, _env_order, _fmt, _order)
 
@@ -51,8 +66,9 @@ CHECK_TASKS_SEEDS: tuple[int, ...] = (1, 0, 2)
 LEARNING_SEEDS: tuple[int, ...] = (0, 1, 2, 3, 4)
 
 
-def gaussian_log_marginal(features: np.ndarray, z: np.ndarray,
-                          sigma: float | np.ndarray) -> float | np.ndarray:
+def gaussian_log_marginal(
+    features: np.ndarray, z: np.ndarray, sigma: float | np.ndarray
+) -> float | np.ndarray:
     """log p(x | z, sigma, G0): each context's centroid ~ G0 = N(m, tau^2 I) integrated out,
     its features ~ N(mu_k, sigma^2 I); m = the features' mean, tau^2 = max(v - sigma^2, 0)
     with v their per-dimension variance averaged over dimensions. ``sigma`` may be an array
@@ -74,8 +90,12 @@ def gaussian_log_marginal(features: np.ndarray, z: np.ndarray,
     s_w = ((x - cent[zi.ravel()]) ** 2).sum()
     b = n * ((cent - mean) ** 2).sum(axis=1)  # (K,)
     occam = 0.5 * d * np.log1p(n * tau2 / var).sum(axis=-1)
-    out = (-0.5 * t * d * np.log(2 * np.pi * var[..., 0]) - occam - s_w / (2 * var[..., 0])
-           - 0.5 * (b / (var + n * tau2)).sum(axis=-1))
+    out = (
+        -0.5 * t * d * np.log(2 * np.pi * var[..., 0])
+        - occam
+        - s_w / (2 * var[..., 0])
+        - 0.5 * (b / (var + n * tau2)).sum(axis=-1)
+    )
     return float(out) if out.ndim == 0 else out
 
 
@@ -135,16 +155,24 @@ class BlindChoice:
         """Which grid edges the maximum touches (empty: an interior maximum)."""
         best = np.argwhere(self.scores == self.score)
         lo, hi = self.alpha_range
-        return [n for n, hit in (("lowest sigma", best[:, 0].min() == 0),
-                                 ("highest sigma", best[:, 0].max() == len(self.sigmas) - 1),
-                                 ("lowest alpha", lo == self.alphas[0]),
-                                 ("highest alpha", hi == self.alphas[-1])) if hit]
+        return [
+            n
+            for n, hit in (
+                ("lowest sigma", best[:, 0].min() == 0),
+                ("highest sigma", best[:, 0].max() == len(self.sigmas) - 1),
+                ("lowest alpha", lo == self.alphas[0]),
+                ("highest alpha", hi == self.alphas[-1]),
+            )
+            if hit
+        ]
 
 
-def choose_sigma_alpha(feature_sets: Sequence[np.ndarray],
-                       sigmas: Sequence[float] = SIGMA_GRID,
-                       alphas: Sequence[float] = ALPHA_GRID,
-                       scale_sets: Sequence[np.ndarray] | None = None) -> BlindChoice:
+def choose_sigma_alpha(
+    feature_sets: Sequence[np.ndarray],
+    sigmas: Sequence[float] = SIGMA_GRID,
+    alphas: Sequence[float] = ALPHA_GRID,
+    scale_sets: Sequence[np.ndarray] | None = None,
+) -> BlindChoice:
     """The rule on ``feature_sets`` (one (T, d) sequence per learning seed).
 
     Every grid (sigma, alpha) is scored by the mean over the feature sets of
@@ -179,8 +207,17 @@ def choose_sigma_alpha(feature_sets: Sequence[np.ndarray],
     i = min(rows, key=lambda r: (abs(math.log(sigmas[r] / target)), r))
     tied = np.flatnonzero(scores[i] == best)
     j = int(tied[(len(tied) - 1) // 2])
-    return BlindChoice(sigmas[i], alphas[j], float(best), target, scores, ks, sigmas, alphas,
-                       (alphas[tied[0]], alphas[tied[-1]]))
+    return BlindChoice(
+        sigmas[i],
+        alphas[j],
+        float(best),
+        target,
+        scores,
+        ks,
+        sigmas,
+        alphas,
+        (alphas[tied[0]], alphas[tied[-1]]),
+    )
 
 
 class _Labelled(Protocol):
@@ -188,8 +225,9 @@ class _Labelled(Protocol):
     labels: np.ndarray
 
 
-def detection_check(sequences: Sequence[_Labelled], sigma: float,
-                    alpha: float) -> tuple[list[int], list[float]]:
+def detection_check(
+    sequences: Sequence[_Labelled], sigma: float, alpha: float
+) -> tuple[list[int], list[float]]:
     """K_T and ARI against the generating labels per sequence, by ``CRPContextDetector``
     itself (reporting only: never an input of the choice)."""
     from dacorl.context import CRPContextDetector
@@ -204,31 +242,51 @@ def detection_check(sequences: Sequence[_Labelled], sigma: float,
     return ks, aris
 
 
-def select_and_check(selection: Sequence[_Labelled],
-                     checks: dict[int, Sequence[_Labelled]],
-                     sigmas: Sequence[float] = SIGMA_GRID,
-                     alphas: Sequence[float] = ALPHA_GRID) -> dict:
+def select_and_check(
+    selection: Sequence[_Labelled],
+    checks: dict[int, Sequence[_Labelled]],
+    sigmas: Sequence[float] = SIGMA_GRID,
+    alphas: Sequence[float] = ALPHA_GRID,
+) -> dict:
     """Choose (sigma, alpha) on the features of ``selection`` (its labels are not read), then
     report K_T and ARI at the choice on every sequence of ``checks`` (tasks seed -> one
     sequence per learning seed)."""
     ch = choose_sigma_alpha([s.features for s in selection], sigmas, alphas)
-    out = {"sigma": ch.sigma, "alpha": ch.alpha, "score": ch.score, "on_edge": ch.on_edge,
-           "alpha_range": list(ch.alpha_range), "fitted_sigma": ch.fitted_sigma,
-           "dim": int(np.asarray(selection[0].features).shape[1]), "check": {}}
+    out = {
+        "sigma": ch.sigma,
+        "alpha": ch.alpha,
+        "score": ch.score,
+        "on_edge": ch.on_edge,
+        "alpha_range": list(ch.alpha_range),
+        "fitted_sigma": ch.fitted_sigma,
+        "dim": int(np.asarray(selection[0].features).shape[1]),
+        "check": {},
+    }
     for ts, seqs in checks.items():
         ks, aris = detection_check(seqs, ch.sigma, ch.alpha)
-        out["check"][str(ts)] = {"K_T": ks, "ari": aris, "K_T_mean": float(np.mean(ks)),
-                                 "ari_mean": float(np.mean(aris))}
+        out["check"][str(ts)] = {
+            "K_T": ks,
+            "ari": aris,
+            "K_T_mean": float(np.mean(ks)),
+            "ari_mean": float(np.mean(aris)),
+        }
     # the profile: the best alpha per sigma (how sharp the choice is)
     j = ch.scores.argmax(axis=1)
-    out["profile"] = [{"sigma": s, "alpha": ch.alphas[jj], "score": float(ch.scores[i, jj]),
-                       "K_T_mean": float(ch.num_contexts[i, jj].mean())}
-                      for i, (s, jj) in enumerate(zip(ch.sigmas, j, strict=True))]
+    out["profile"] = [
+        {
+            "sigma": s,
+            "alpha": ch.alphas[jj],
+            "score": float(ch.scores[i, jj]),
+            "K_T_mean": float(ch.num_contexts[i, jj].mean()),
+        }
+        for i, (s, jj) in enumerate(zip(ch.sigmas, j, strict=True))
+    ]
     return out
 
 
-def _studies(env_defaults: dict, tasks_seed: int, seeds: Sequence[int],
-             cache_dir: Path | None) -> list[_Labelled]:
+def _studies(
+    env_defaults: dict, tasks_seed: int, seeds: Sequence[int], cache_dir: Path | None
+) -> list[_Labelled]:
     """The detector's features of ``tasks_seed`` per learning seed (DetectionStudy), cached
     under ``cache_dir`` by the detection code and conf digest."""
     import copy
@@ -269,10 +327,14 @@ def _cached_features(f: Path) -> _Features | None:
         return None
 
 
-def blind_selection(env_defaults: dict[str, dict], tasks_seeds: Sequence[int] = CHECK_TASKS_SEEDS,
-                    seeds: Sequence[int] = LEARNING_SEEDS, cache_dir: Path | None = None,
-                    sigmas: Sequence[float] = SIGMA_GRID,
-                    alphas: Sequence[float] = ALPHA_GRID) -> list[dict]:
+def blind_selection(
+    env_defaults: dict[str, dict],
+    tasks_seeds: Sequence[int] = CHECK_TASKS_SEEDS,
+    seeds: Sequence[int] = LEARNING_SEEDS,
+    cache_dir: Path | None = None,
+    sigmas: Sequence[float] = SIGMA_GRID,
+    alphas: Sequence[float] = ALPHA_GRID,
+) -> list[dict]:
     """The rule per env on the selection sequence ``tasks_seeds[0]``, checked on all of them."""
     import time
 
@@ -282,10 +344,12 @@ def blind_selection(env_defaults: dict[str, dict], tasks_seeds: Sequence[int] = 
         seqs = {ts: _studies(d, ts, seeds, cache_dir) for ts in tasks_seeds}
         t1 = time.perf_counter()
         row = select_and_check(seqs[tasks_seeds[0]], seqs, sigmas, alphas)
-        row.update(env=env, selection_tasks_seed=tasks_seeds[0], seeds=list(seeds),
-                   current={"sigma": float(d["context"]["sigma"]),
-                            "alpha": float(d["context"]["alpha"])},
-                   seconds={"features": round(t1 - t0, 1),
-                            "rule": round(time.perf_counter() - t1, 1)})
+        row.update(
+            env=env,
+            selection_tasks_seed=tasks_seeds[0],
+            seeds=list(seeds),
+            current={"sigma": float(d["context"]["sigma"]), "alpha": float(d["context"]["alpha"])},
+            seconds={"features": round(t1 - t0, 1), "rule": round(time.perf_counter() - t1, 1)},
+        )
         rows.append(row)
     return rows

@@ -50,8 +50,9 @@ def t_interval(x, level: float = LEVEL) -> tuple[float, float]:
     return m - h, m + h
 
 
-def percentile_bootstrap(x, level: float = LEVEL, samples: int = BOOTSTRAP_SAMPLES,
-                         seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+def percentile_bootstrap(
+    x, level: float = LEVEL, samples: int = BOOTSTRAP_SAMPLES, seed: int = BOOTSTRAP_SEED
+) -> tuple[float, float]:
     """The percentile bootstrap interval of the mean (resampling runs)."""
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
@@ -91,12 +92,18 @@ class Cell:
 
 def make_cell(values, seeds, partial_flags, paths) -> Cell:
     """A cell from parallel sequences, dropping NaN values (a metric the run never reached)."""
-    keep = [(float(v), int(s), bool(p), str(q))
-            for v, s, p, q in zip(values, seeds, partial_flags, paths, strict=True)
-            if v is not None and not math.isnan(float(v))]
+    keep = [
+        (float(v), int(s), bool(p), str(q))
+        for v, s, p, q in zip(values, seeds, partial_flags, paths, strict=True)
+        if v is not None and not math.isnan(float(v))
+    ]
     keep.sort(key=lambda t: (t[1], t[3]))
-    return Cell(tuple(k[0] for k in keep), tuple(k[1] for k in keep),
-                sum(k[2] for k in keep), tuple(sorted(k[3] for k in keep if k[2])))
+    return Cell(
+        tuple(k[0] for k in keep),
+        tuple(k[1] for k in keep),
+        sum(k[2] for k in keep),
+        tuple(sorted(k[3] for k in keep if k[2])),
+    )
 
 
 # -- comparisons --------------------------------------------------------------------------------
@@ -140,7 +147,7 @@ def welch(a, b, null: float = 0.0, level: float = LEVEL) -> Estimate:
     se = math.sqrt(va + vb)
     if se == 0:
         return _nan_estimate(d, "Welch t", na, nb)
-    df = (va + vb) ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1))
+    df = (va + vb) ** 2 / (va**2 / (na - 1) + vb**2 / (nb - 1))
     lo, hi, p = _t_test(d, se, df, null, level)
     return Estimate(d, lo, hi, p, float(df), "Welch t", na, nb)
 

@@ -84,8 +84,9 @@ def _progress(run_dir: Path, iterations: int | None) -> str:
     ipt = iterations or 1
     gi = ck["period"] * ipt + ck["iteration"] if iterations else None
     total = f"/{ck['transfer']['data'].shape[0] * ipt}" if iterations else ""
-    return (f"checkpoint at period {ck['period'] + 1}, iteration {ck['iteration']}"
-            + (f" (global {gi}{total})" if gi is not None else ""))
+    return f"checkpoint at period {ck['period'] + 1}, iteration {ck['iteration']}" + (
+        f" (global {gi}{total})" if gi is not None else ""
+    )
 
 
 def sweep_status(sweep_dir: str | Path) -> tuple[list[Job], str]:
@@ -143,9 +144,11 @@ def main(sweep_dir: str) -> int:
         print(f"{j.state:12s} {rel}  {j.progress}")
     print(", ".join(f"{n} {s}" for s, n in sorted(counts.items())) + f" of {len(jobs)} jobs")
     if counts.get("broken"):
-        print(f"{counts['broken']} job(s) hold a summary.json that is not a finished run's "
-              "(resume=true leaves them as they are): look at them with "
-              "python -m dacorl.tracking.check RUN_DIR")
+        print(
+            f"{counts['broken']} job(s) hold a summary.json that is not a finished run's "
+            "(resume=true leaves them as they are): look at them with "
+            "python -m dacorl.tracking.check RUN_DIR"
+        )
     if cmd:
         print("to resume interrupted jobs and fill the missing ones:\n  " + cmd)
     else:

@@ -47,11 +47,12 @@ class DetectionStudy:
         # one task at a time, in period order, as the runner does: same draws, same features
         # (a shorter run faces the first num_tasks tasks of the same sequence)
         n = seq.num_tasks if num_tasks is None else min(num_tasks, seq.num_tasks)
-        self.features = np.array([explore(fam, seq.params[i:i + 1], seq.perm, m, rng).features[0]
-                                  for i in range(n)])
+        self.features = np.array(
+            [explore(fam, seq.params[i : i + 1], seq.perm, m, rng).features[0] for i in range(n)]
+        )
         self.params, self.labels = seq.params[:n], seq.labels[:n]
         # where the task parameters sit in the (permuted) augmented observation
-        self.param_index = np.argsort(seq.perm)[fam.raw_obs_dim:]
+        self.param_index = np.argsort(seq.perm)[fam.raw_obs_dim :]
         self._k: dict[float, int] = {}  # alpha -> K_T
 
     def with_sigma(self, sigma: float) -> DetectionStudy:
@@ -113,8 +114,9 @@ class DetectionStudy:
         mark(0, len(grid) - 1)
         return {k: [float(grid[lo]), float(grid[hi])] for k, (lo, hi) in sorted(out.items())}
 
-    def intervals_full_grid(self, k_max: int = 8,
-                            grid: np.ndarray | None = None) -> dict[int, list[float]]:
+    def intervals_full_grid(
+        self, k_max: int = 8, grid: np.ndarray | None = None
+    ) -> dict[int, list[float]]:
         """Same as :meth:`intervals` evaluating every grid point (no monotonicity assumed: a K
         reached again after a larger one would widen its range over the other's)."""
         grid = log_grid() if grid is None else np.asarray(grid, dtype=float)

@@ -16,26 +16,48 @@ METHOD_COLORS: dict[str, str] = {name: e.colour for name, e in REGISTRY.items()}
 BASELINES: tuple[str, ...] = tuple(m for m in METHODS if m not in TOLD_LABELS)
 #: line style and marker per method, so that curves drawn on top of each other (DaCoRL and
 #: its Oracle often coincide) stay visible; ablations cycle through the same list
-_LINES = (("-", "o"), ("--", "s"), ("-.", "^"), (":", "D"), ("-", "v"), ("--", "P"),
-          ("-.", "X"), (":", "*"))
+_LINES = (
+    ("-", "o"),
+    ("--", "s"),
+    ("-.", "^"),
+    (":", "D"),
+    ("-", "v"),
+    ("--", "P"),
+    ("-.", "X"),
+    (":", "*"),
+)
 METHOD_LINES: dict[str, tuple[str, str]] = {
-    m: _LINES[i % len(_LINES)] for i, m in enumerate(dict.fromkeys(METHODS + ALL_METHODS))}
+    m: _LINES[i % len(_LINES)] for i, m in enumerate(dict.fromkeys(METHODS + ALL_METHODS))
+}
 
 NAVIGATION: tuple[str, ...] = ("navigation_type1", "navigation_type2", "navigation_type3")
 MUJOCO: tuple[str, ...] = ("hopper", "halfcheetah", "ant")
 ENVS: tuple[str, ...] = NAVIGATION + MUJOCO
 ENV_LABELS: dict[str, str] = {
-    "navigation_type1": "Type I", "navigation_type2": "Type II", "navigation_type3": "Type III",
-    "hopper": "Hopper", "halfcheetah": "HalfCheetah", "ant": "Ant",
+    "navigation_type1": "Type I",
+    "navigation_type2": "Type II",
+    "navigation_type3": "Type III",
+    "hopper": "Hopper",
+    "halfcheetah": "HalfCheetah",
+    "ant": "Ant",
 }
 
 HEAD_INITS: tuple[str, ...] = REGISTRY_HEAD_INITS
-HEAD_INIT_LABELS: dict[str, str] = {"random": "Random", "random_head": "Random Head",
-                                    "nearest_head": "Nearest Head"}
-HEAD_INIT_COLORS: dict[str, str] = {"random": "#1f77b4", "random_head": "#ff7f0e",
-                                    "nearest_head": "#d62728"}
-HEAD_INIT_LINES: dict[str, tuple[str, str]] = {"random": (":", "s"), "random_head": ("--", "^"),
-                                               "nearest_head": ("-", "o")}
+HEAD_INIT_LABELS: dict[str, str] = {
+    "random": "Random",
+    "random_head": "Random Head",
+    "nearest_head": "Nearest Head",
+}
+HEAD_INIT_COLORS: dict[str, str] = {
+    "random": "#1f77b4",
+    "random_head": "#ff7f0e",
+    "nearest_head": "#d62728",
+}
+HEAD_INIT_LINES: dict[str, tuple[str, str]] = {
+    "random": (":", "s"),
+    "random_head": ("--", "^"),
+    "nearest_head": ("-", "o"),
+}
 DEFAULT_HEAD_INIT = "nearest_head"
 
 #: preference when runs of several protocols exist for one table: the most faithful first
@@ -44,7 +66,7 @@ PROTOCOL_RANK: tuple[str, ...] = ("paper", "quick", "smoke")
 PROTOCOL_NOTES: dict[str, str] = {
     "paper": "the paper's protocol",
     "quick": "a tenth of the paper's training (100 policy iterations per task) with the "
-             "paper's 10 tests per task, not the paper's protocol",
+    "paper's 10 tests per task, not the paper's protocol",
     "smoke": "a few iterations: a pipeline check, not a result",
 }
 
@@ -54,8 +76,11 @@ K_VALUES: tuple[int, ...] = tuple(range(1, 9))
 FIG8_K: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 8)
 
 #: the sweep (conf/experiment/<name>.yaml) that produces the runs of an env's main comparison
-MAIN_EXPERIMENT: dict[str, str] = {**{e: "table1_navigation" for e in NAVIGATION},
-                                   **{e: "table2_mujoco" for e in MUJOCO}}
-TABLE3_EXPERIMENT: dict[str, str] = {e: f"table3_contexts_type{i}"
-                                     for i, e in enumerate(NAVIGATION, start=1)}
+MAIN_EXPERIMENT: dict[str, str] = {
+    **{e: "table1_navigation" for e in NAVIGATION},
+    **{e: "table2_mujoco" for e in MUJOCO},
+}
+TABLE3_EXPERIMENT: dict[str, str] = {
+    e: f"table3_contexts_type{i}" for i, e in enumerate(NAVIGATION, start=1)
+}
 FIG7_EXPERIMENT = "fig7_head_init"

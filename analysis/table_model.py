@@ -58,8 +58,11 @@ def _cells(runs: pd.DataFrame, rows, cols, row_key: str, col_key: str, metric: s
     for r, _ in rows:
         for c, _ in cols:
             sub = runs[(runs[row_key] == r) & (runs[col_key] == c)] if not runs.empty else runs
-            cell = make_cell(sub[metric], sub["seed"], sub["partial"], sub["path"]) \
-                if len(sub) else None
+            cell = (
+                make_cell(sub[metric], sub["seed"], sub["partial"], sub["path"])
+                if len(sub)
+                else None
+            )
             out[(r, c)] = cell if cell is not None and cell.n else None
     return out
 

@@ -23,13 +23,23 @@ def _bold_set(t: Table) -> set[tuple[str, str]]:
         return set()
     out = set()
     for c, _ in t.cols:
-        vals = sorted({round(cell.mean, 2) for (r, cc), cell in t.cells.items()
-                       if cc == c and isinstance(cell, Cell) and r not in t.no_bold},
-                      reverse=t.better == "max")
-        top = set(vals[:t.bold_top])
-        out |= {(r, c) for (r, cc), cell in t.cells.items()
+        vals = sorted(
+            {
+                round(cell.mean, 2)
+                for (r, cc), cell in t.cells.items()
                 if cc == c and isinstance(cell, Cell) and r not in t.no_bold
-                and round(cell.mean, 2) in top}
+            },
+            reverse=t.better == "max",
+        )
+        top = set(vals[: t.bold_top])
+        out |= {
+            (r, c)
+            for (r, cc), cell in t.cells.items()
+            if cc == c
+            and isinstance(cell, Cell)
+            and r not in t.no_bold
+            and round(cell.mean, 2) in top
+        }
     return out
 
 
@@ -92,8 +102,9 @@ def _range(iv, tex: bool = False) -> str:
         return "$-$" if tex else "-"
     lo, hi = iv
     if tex:
-        return f"${_alpha(lo, True)}$" if lo == hi else \
-            f"${_alpha(lo, True)}$--${_alpha(hi, True)}$"
+        return (
+            f"${_alpha(lo, True)}$" if lo == hi else f"${_alpha(lo, True)}$--${_alpha(hi, True)}$"
+        )
     return _alpha(lo) if lo == hi else f"{_alpha(lo)} – {_alpha(hi)}"
 
 
@@ -108,8 +119,11 @@ def _decades(iv, tex: bool = False) -> str:
 
 
 def _plain(s: str) -> str:
-    return (s.replace("$\\bar{\\mathcal{R}}_{ave}$", "R̄_ave").replace("$\\alpha$", "alpha")
-            .replace("$K_T$", "K_T"))
+    return (
+        s.replace("$\\bar{\\mathcal{R}}_{ave}$", "R̄_ave")
+        .replace("$\\alpha$", "alpha")
+        .replace("$K_T$", "K_T")
+    )
 
 
 def _f(x) -> str:

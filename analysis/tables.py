@@ -34,36 +34,112 @@ from analysis.table_writers import CSV_FIELDS, _partial_paths, to_csv, to_latex,
 from analysis.tables_contexts import table3, table7
 from analysis.tables_methods import _method_table, _sequence_notes, table8
 
-__all__ = ["CSV_FIELDS", "NA", "PAPER_VALUES", "ROMAN", "Table", "build_tables",
-           "load_paper_values", "partial_commands", "table3", "table7", "table8", "to_csv",
-           "to_latex", "to_markdown", "write_tables"]
+__all__ = [
+    "CSV_FIELDS",
+    "NA",
+    "PAPER_VALUES",
+    "ROMAN",
+    "Table",
+    "build_tables",
+    "load_paper_values",
+    "partial_commands",
+    "table3",
+    "table7",
+    "table8",
+    "to_csv",
+    "to_latex",
+    "to_markdown",
+    "write_tables",
+]
 #: private helpers the tests (and older scripts) import from here
-_REEXPORTED = (_across_seeds, _alpha, _bold_set, _cells, _count, _decades, _f, _interval_latex,
-               _interval_markdown, _method_table, _num, _paper, _paper_text, _partial_paths,
-               _plain, _range, _sequence_notes, _text)
+_REEXPORTED = (
+    _across_seeds,
+    _alpha,
+    _bold_set,
+    _cells,
+    _count,
+    _decades,
+    _f,
+    _interval_latex,
+    _interval_markdown,
+    _method_table,
+    _num,
+    _paper,
+    _paper_text,
+    _partial_paths,
+    _plain,
+    _range,
+    _sequence_notes,
+    _text,
+)
+
 
 def build_tables(ctx: Context) -> list[Table]:
     pv = load_paper_values()
-    t1 = _method_table(ctx, pv, 1, NAVIGATION, METHODS, "R_bar_ave",
-                       "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of all methods in the "
-                       "Navigation tasks", "table:navi_performance", "max")
-    t2 = _method_table(ctx, pv, 2, MUJOCO, METHODS, "R_bar_ave",
-                       "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of all methods in the "
-                       "MuJoCo Locomotion tasks", "table:mujoco_performance", "max")
+    t1 = _method_table(
+        ctx,
+        pv,
+        1,
+        NAVIGATION,
+        METHODS,
+        "R_bar_ave",
+        "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of all methods in the Navigation tasks",
+        "table:navi_performance",
+        "max",
+    )
+    t2 = _method_table(
+        ctx,
+        pv,
+        2,
+        MUJOCO,
+        METHODS,
+        "R_bar_ave",
+        "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of all methods in the "
+        "MuJoCo Locomotion tasks",
+        "table:mujoco_performance",
+        "max",
+    )
     envs = NAVIGATION + MUJOCO
-    t4 = _method_table(ctx, pv, 4, envs, BASELINES, "initial_performance",
-                       "Numerical results in terms of the average initial performance over all "
-                       "sequential tasks during training in the robot Navigation and MuJoCo "
-                       "Locomotion tasks", "table:Forward_Transfer", "max")
-    t5 = _method_table(ctx, pv, 5, envs, BASELINES, "generalization",
-                       "Numerical results in terms of the average test return over 50 "
-                       "different tasks that have not been seen during training in robot "
-                       "Navigation and MuJoCo Locomotion tasks", "table:Generalization", "max")
-    t6 = _method_table(ctx, pv, 6, envs, BASELINES, "forgetting",
-                       "Numerical results in terms of the average forgetting performance over "
-                       "all sequential tasks during training in the robot Navigation and MuJoCo "
-                       "Locomotion tasks (the top two are in bold)", "table:Forgetting", "min",
-                       bold_top=2)
+    t4 = _method_table(
+        ctx,
+        pv,
+        4,
+        envs,
+        BASELINES,
+        "initial_performance",
+        "Numerical results in terms of the average initial performance over all "
+        "sequential tasks during training in the robot Navigation and MuJoCo "
+        "Locomotion tasks",
+        "table:Forward_Transfer",
+        "max",
+    )
+    t5 = _method_table(
+        ctx,
+        pv,
+        5,
+        envs,
+        BASELINES,
+        "generalization",
+        "Numerical results in terms of the average test return over 50 "
+        "different tasks that have not been seen during training in robot "
+        "Navigation and MuJoCo Locomotion tasks",
+        "table:Generalization",
+        "max",
+    )
+    t6 = _method_table(
+        ctx,
+        pv,
+        6,
+        envs,
+        BASELINES,
+        "forgetting",
+        "Numerical results in terms of the average forgetting performance over "
+        "all sequential tasks during training in the robot Navigation and MuJoCo "
+        "Locomotion tasks (the top two are in bold)",
+        "table:Forgetting",
+        "min",
+        bold_top=2,
+    )
     return [t1, t2, table3(ctx, pv), t4, t5, t6, table7(ctx, pv), table8(ctx, pv)]
 
 
@@ -81,8 +157,14 @@ def write_tables(ctx: Context, out: Path) -> list[Path]:
     from analysis.sensitivity import write_sensitivity
     from analysis.settings import write_settings
 
-    return written + write_sensitivity(ctx, out) + write_claims(ctx, load_paper_values(), out) \
-        + write_aggregate(ctx, out) + write_provenance(ctx, out) + write_settings(ctx, out)
+    return (
+        written
+        + write_sensitivity(ctx, out)
+        + write_claims(ctx, load_paper_values(), out)
+        + write_aggregate(ctx, out)
+        + write_provenance(ctx, out)
+        + write_settings(ctx, out)
+    )
 
 
 def partial_commands(ctx: Context) -> list[str]:

@@ -23,8 +23,11 @@ def table3(ctx: Context, pv: dict) -> Table:
     cols = [(e, ENV_LABELS[e]) for e in NAVIGATION]
     if not runs.empty:
         runs = runs.assign(K=[_k_row(k) for k in runs["num_contexts"]])
-    cells = _cells(runs, rows, cols, "K", "env", "R_bar_ave") if not runs.empty else \
-        {(r, c): None for r, _ in rows for c, _ in cols}
+    cells = (
+        _cells(runs, rows, cols, "K", "env", "R_bar_ave")
+        if not runs.empty
+        else {(r, c): None for r, _ in rows for c, _ in cols}
+    )
     from analysis.detection import choose_alpha
 
     for (k, e), c in list(cells.items()):
@@ -39,21 +42,34 @@ def table3(ctx: Context, pv: dict) -> Table:
         else:
             if alpha is not None:
                 ctx.need_alpha(e, alpha, protocol)
-    t = Table(3, "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of DaCoRL with different "
-                 "numbers of instantiated contexts in the robot Navigation tasks",
-              "table:performance_Instantiated_Contexts", "$K_T$", rows, cols, cells,
-              _paper(pv["table3"], rows, cols), protocol, "max", no_bold=(), rule_before=(),
-              metric="R_bar_ave")
-    t.notes.append("Rows are the K_T each run ended with (its summary's num_contexts), so runs "
-                   "of one alpha may fall in different rows: exploration noise differs by "
-                   "learning seed. Runs of different alphas that formed the same context "
-                   "assignment on the same seed are one experiment and count once (the lowest "
-                   f"alpha's run). Row {BEYOND}: the runs that ended with 9 or more contexts, "
-                   "beyond the paper's rows (no sweep aims at them). The sweep's alpha per K_T "
-                   "(`python -m analysis alphas`): among the alphas giving it on the most "
-                   "learning seeds, the one nearest the log-middle of its range on seed 0 "
-                   "(Table VII). '-': no alpha (0, or 1e-120 to 10 on Table VII's log grid) "
-                   "gives that K_T on any of seeds 0-4.")
+    t = Table(
+        3,
+        "Numerical results of $\\bar{\\mathcal{R}}_{ave}$ of DaCoRL with different "
+        "numbers of instantiated contexts in the robot Navigation tasks",
+        "table:performance_Instantiated_Contexts",
+        "$K_T$",
+        rows,
+        cols,
+        cells,
+        _paper(pv["table3"], rows, cols),
+        protocol,
+        "max",
+        no_bold=(),
+        rule_before=(),
+        metric="R_bar_ave",
+    )
+    t.notes.append(
+        "Rows are the K_T each run ended with (its summary's num_contexts), so runs "
+        "of one alpha may fall in different rows: exploration noise differs by "
+        "learning seed. Runs of different alphas that formed the same context "
+        "assignment on the same seed are one experiment and count once (the lowest "
+        f"alpha's run). Row {BEYOND}: the runs that ended with 9 or more contexts, "
+        "beyond the paper's rows (no sweep aims at them). The sweep's alpha per K_T "
+        "(`python -m analysis alphas`): among the alphas giving it on the most "
+        "learning seeds, the one nearest the log-middle of its range on seed 0 "
+        "(Table VII). '-': no alpha (0, or 1e-120 to 10 on Table VII's log grid) "
+        "gives that K_T on any of seeds 0-4."
+    )
     return t
 
 
@@ -72,19 +88,33 @@ def table7(ctx: Context, pv: dict) -> Table:
             cells[(k, e)] = iv if iv is not None else NA
             lin = ctx.intervals.get(LINEAR, {}).get(e, {}).get("0", {}).get(str(k))
             linear[(k, e)] = lin if lin is not None else NA
-    t = Table(7, "Numerical range of the concentration parameter $\\alpha$ related to "
-                 "different numbers of instantiated contexts in the navigation tasks",
-              "table:concentration_parameter", "$K_T$", rows, cols, cells,
-              _paper(pv["table7"], rows, cols), None, None, kind="interval", no_bold=(),
-              rule_before=())
+    t = Table(
+        7,
+        "Numerical range of the concentration parameter $\\alpha$ related to "
+        "different numbers of instantiated contexts in the navigation tasks",
+        "table:concentration_parameter",
+        "$K_T$",
+        rows,
+        cols,
+        cells,
+        _paper(pv["table7"], rows, cols),
+        None,
+        None,
+        kind="interval",
+        no_bold=(),
+        rule_before=(),
+    )
     t.linear = linear
-    sig = ", ".join(f"{ENV_LABELS[e]} {ctx.defaults[e]['context']['sigma']:.3g}"
-                    for e in NAVIGATION if e in ctx.defaults)
+    sig = ", ".join(
+        f"{ENV_LABELS[e]} {ctx.defaults[e]['context']['sigma']:.3g}"
+        for e in NAVIGATION
+        if e in ctx.defaults
+    )
     t.notes += [
         "Context detection alone (no training) over each env's default task sequence, "
         "features explored as a run with learning seed 0 explores them (the CSV has seeds "
         f"0-4). alpha on a log grid: 0, then {PER_DECADE} points per decade from "
-        f"1e{LOG_ALPHA_MIN} to {10 ** LOG_ALPHA_MAX:g} (adjacent points a factor "
+        f"1e{LOG_ALPHA_MIN} to {10**LOG_ALPHA_MAX:g} (adjacent points a factor "
         f"{10 ** (1 / PER_DECADE):.3f} apart); 'on the paper's grid': the same on the "
         "paper's grid, 0.001 steps in [0, 1]. A range is [lowest, highest] grid point giving "
         "the K_T, found by bisection assuming K_T non-decreasing in alpha (checked against "

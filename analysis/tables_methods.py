@@ -11,8 +11,18 @@ from analysis.style import BASELINES, ENV_LABELS, METHOD_LABELS, MUJOCO, NAVIGAT
 from analysis.table_model import Table, _cells, _paper
 
 
-def _method_table(ctx: Context, pv: dict, number: int, envs, methods, metric: str,
-                  caption: str, label: str, better: str, bold_top: int = 1) -> Table:
+def _method_table(
+    ctx: Context,
+    pv: dict,
+    number: int,
+    envs,
+    methods,
+    metric: str,
+    caption: str,
+    label: str,
+    better: str,
+    bold_top: int = 1,
+) -> Table:
     runs, protocol = ctx.main_runs(envs)
     rows = [(m, METHOD_LABELS[m]) for m in methods]
     cols = [(e, ENV_LABELS[e]) for e in envs]
@@ -20,9 +30,21 @@ def _method_table(ctx: Context, pv: dict, number: int, envs, methods, metric: st
     for (m, e), c in cells.items():
         if c is None:
             ctx.need_main(e, m, protocol)
-    return Table(number, caption, label, "Task", rows, cols, cells,
-                 _paper(pv[f"table{number}"], rows, cols), protocol, better, bold_top,
-                 metric=metric, notes=_sequence_notes(ctx, runs, envs))
+    return Table(
+        number,
+        caption,
+        label,
+        "Task",
+        rows,
+        cols,
+        cells,
+        _paper(pv[f"table{number}"], rows, cols),
+        protocol,
+        better,
+        bold_top,
+        metric=metric,
+        notes=_sequence_notes(ctx, runs, envs),
+    )
 
 
 def _sequence_notes(ctx: Context, runs: pd.DataFrame, envs) -> list[str]:
@@ -35,16 +57,22 @@ def _sequence_notes(ctx: Context, runs: pd.DataFrame, envs) -> list[str]:
         n = sorted({int(x) for x in runs.loc[runs["env"] == e, "num_tasks"] if pd.notna(x)})
         full = int(d["tasks"]["num_tasks"])
         if n and n != [full]:
-            notes.append(f"{ENV_LABELS[e]}: runs on the first {'/'.join(map(str, n))} of the "
-                         f"{full} tasks of the sequence (tasks.num_tasks), not the whole "
-                         "sequence")
+            notes.append(
+                f"{ENV_LABELS[e]}: runs on the first {'/'.join(map(str, n))} of the "
+                f"{full} tasks of the sequence (tasks.num_tasks), not the whole "
+                "sequence"
+            )
     return notes
 
 
 #: Table VIII's columns: the paper's three, then what the paper does not count
-COUNT_COLUMNS = (("context_detection", "Context Detection"), ("policy_learning", "Policy Learning"),
-                 ("total", "Total"), ("test_selection", "Test-time selection"),
-                 ("evaluation", "Evaluation"))
+COUNT_COLUMNS = (
+    ("context_detection", "Context Detection"),
+    ("policy_learning", "Policy Learning"),
+    ("total", "Total"),
+    ("test_selection", "Test-time selection"),
+    ("evaluation", "Evaluation"),
+)
 
 
 def table8(ctx: Context, pv: dict) -> Table:
@@ -63,23 +91,43 @@ def table8(ctx: Context, pv: dict) -> Table:
             for m in BASELINES:
                 key = f"{e}/T{T}/{m}"
                 rows.append((key, f"{ENV_LABELS[e]}, T={T}: {METHOD_LABELS[m]}"))
-                sub = sub_e[(sub_e["method"] == m) & (sub_e["num_tasks"] == T)] \
-                    if len(sub_e) else sub_e
+                sub = (
+                    sub_e[(sub_e["method"] == m) & (sub_e["num_tasks"] == T)]
+                    if len(sub_e)
+                    else sub_e
+                )
                 for c, _ in COUNT_COLUMNS:
-                    cell = make_cell(sub[f"episodes_{c}"], sub["seed"], sub["partial"],
-                                     sub["path"]) if len(sub) else None
+                    cell = (
+                        make_cell(sub[f"episodes_{c}"], sub["seed"], sub["partial"], sub["path"])
+                        if len(sub)
+                        else None
+                    )
                     cells[(key, c)] = cell if cell is not None and cell.n else None
                     paper[(key, c)] = pv["table8"].get(m, {}).get(c)
                 if not len(sub):
                     ctx.need_main(e, m, protocol)
-    t = Table(8, "Statistics of agent-environment interaction episodes in the training process "
-                 "of all methods", "table:sample_efficiency", "Methods", rows,
-              list(COUNT_COLUMNS), cells, paper, protocol, None, kind="count", no_bold=(),
-              rule_before=tuple(firsts[1:]))
-    t.notes.append("One block of rows per env and task-sequence length T (tasks.num_tasks): "
-                   "episode counts scale with T and with the protocol's iterations per task, "
-                   "so only blocks at protocol `paper` with T=50 compare with the paper's "
-                   "column (which is the same for every env). Test-time selection (exploring "
-                   "each test task to choose a head) and evaluation episodes are not counted "
-                   "by the paper ('-').")
+    t = Table(
+        8,
+        "Statistics of agent-environment interaction episodes in the training process "
+        "of all methods",
+        "table:sample_efficiency",
+        "Methods",
+        rows,
+        list(COUNT_COLUMNS),
+        cells,
+        paper,
+        protocol,
+        None,
+        kind="count",
+        no_bold=(),
+        rule_before=tuple(firsts[1:]),
+    )
+    t.notes.append(
+        "One block of rows per env and task-sequence length T (tasks.num_tasks): "
+        "episode counts scale with T and with the protocol's iterations per task, "
+        "so only blocks at protocol `paper` with T=50 compare with the paper's "
+        "column (which is the same for every env). Test-time selection (exploring "
+        "each test task to choose a head) and evaluation episodes are not counted "
+        "by the paper ('-')."
+    )
     return t

@@ -26,29 +26,51 @@ LOCOMOTION = ("hopper", "halfcheetah", "ant")
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m bench",
-                                 description=f"{__doc__}\n{navigation.__doc__}",
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--envs", nargs="+", default=None,
-                    help="navigation_type1/2/3 and/or hopper halfcheetah ant (default: "
-                    "navigation_type1, none with --mujoco)")
+    ap = argparse.ArgumentParser(
+        prog="python -m bench",
+        description=f"{__doc__}\n{navigation.__doc__}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "--envs",
+        nargs="+",
+        default=None,
+        help="navigation_type1/2/3 and/or hopper halfcheetah ant (default: "
+        "navigation_type1, none with --mujoco)",
+    )
     ap.add_argument("--repeats", type=int, default=20)
-    ap.add_argument("--floors", nargs="*", default=["halfcheetah"], choices=LOCOMOTION,
-                    help="MuJoCo envs whose iteration and test are timed against independent "
-                    "floors (bench.floors); none with an empty list")
+    ap.add_argument(
+        "--floors",
+        nargs="*",
+        default=["halfcheetah"],
+        choices=LOCOMOTION,
+        help="MuJoCo envs whose iteration and test are timed against independent "
+        "floors (bench.floors); none with an empty list",
+    )
     ap.add_argument("--floor-repeats", type=int, default=5)
-    ap.add_argument("--mujoco", action="store_true",
-                    help="only the --floors benchmark (no navigation unless --envs names it)")
-    ap.add_argument("--logging", action="store_true",
-                    help="also the cost of both sinks for a quick run's records")
-    ap.add_argument("--quick-wall-s", type=float, default=None,
-                    help="a measured protocol=quick run time to relate the logging cost to")
+    ap.add_argument(
+        "--mujoco",
+        action="store_true",
+        help="only the --floors benchmark (no navigation unless --envs names it)",
+    )
+    ap.add_argument(
+        "--logging",
+        action="store_true",
+        help="also the cost of both sinks for a quick run's records",
+    )
+    ap.add_argument(
+        "--quick-wall-s",
+        type=float,
+        default=None,
+        help="a measured protocol=quick run time to relate the logging cost to",
+    )
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return ap
 
 
-def _print_table(results: list[dict], loco: list[dict], floors: list[dict],
-                 logging_cost: dict | None) -> None:
+def _print_table(
+    results: list[dict], loco: list[dict], floors: list[dict], logging_cost: dict | None
+) -> None:
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
         for k, v in r["median_ms"].items():
@@ -58,19 +80,23 @@ def _print_table(results: list[dict], loco: list[dict], floors: list[dict],
                 ratio += f", {r['ratio_to_own_floor'][k]:.2f}x {own}"
             print(f"  {k:10s} {v:8.2f}{ratio}")
     for r in loco:
-        print(f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
-              f"unavoidable parts (physics {r['physics_ms']:.1f} + policy {r['policy_ms']:.1f} "
-              f"+ PPO update {r['update_ms']:.1f} ms); {r['steps_per_iteration']:.0f} steps; "
-              f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
-              f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
-              f"{r['sync_vector_env_us_per_step']:.0f}")
+        print(
+            f"{r['env']}: iteration {r['iteration_ms']:.1f} ms = {r['ratio']:.2f}x its "
+            f"unavoidable parts (physics {r['physics_ms']:.1f} + policy {r['policy_ms']:.1f} "
+            f"+ PPO update {r['update_ms']:.1f} ms); {r['steps_per_iteration']:.0f} steps; "
+            f"us/step: collect {r['collect_us_per_step']:.0f}, physics "
+            f"{r['physics_us_per_step']:.0f}, SyncVectorEnv "
+            f"{r['sync_vector_env_us_per_step']:.0f}"
+        )
     for r in floors:
         print_floors(r)
     if logging_cost:
         c = logging_cost
-        print(f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
-              f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
-              f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})")
+        print(
+            f"logging a quick run's records: both sinks {c['both_sinks_s']:.2f} s (MCAP "
+            f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
+            f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})"
+        )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -87,8 +113,9 @@ def main(argv: list[str] | None = None) -> None:
     if any(e in LOCOMOTION for e in args.envs):
         from bench.locomotion import bench_locomotion
 
-        loco = [bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs
-                if e in LOCOMOTION]
+        loco = [
+            bench_locomotion(e, max(args.repeats // 2, 5)) for e in args.envs if e in LOCOMOTION
+        ]
     floors = [bench_floors(e, args.floor_repeats) for e in args.floors]
     logging_cost = None
     if args.logging:
@@ -96,8 +123,17 @@ def main(argv: list[str] | None = None) -> None:
 
         logging_cost = bench_logging(args.quick_wall_s)
     if args.json:
-        print(json.dumps({"navigation": results, "locomotion": loco, "floors": floors,
-                          "logging": logging_cost}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "navigation": results,
+                    "locomotion": loco,
+                    "floors": floors,
+                    "logging": logging_cost,
+                },
+                indent=2,
+            )
+        )
         return
     _print_table(results, loco, floors, logging_cost)
 

@@ -47,8 +47,12 @@ class _Sim:
         s = SPECS[name]
         with quiet_mujoco():
             self.m = mujoco.MjModel.from_xml_path(os.path.join(ASSETS, s.xml))
-        self.name, self.fs, self.noise, self.gauss = name, s.frame_skip, s.reset_noise, \
-            s.gaussian_qvel_noise
+        self.name, self.fs, self.noise, self.gauss = (
+            name,
+            s.frame_skip,
+            s.reset_noise,
+            s.gaussian_qvel_noise,
+        )
         self.alive, self.weight, self.raw_dim = s.alive_bonus, s.velocity_weight, s.raw_obs_dim
         self.torso = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "torso")
         self.dt = self.m.opt.timestep * self.fs
@@ -67,8 +71,12 @@ class _Sim:
         q, v = d.qpos, d.qvel
         if self.name == "hopper":
             out[:5], out[5:11] = q[1:], np.clip(v, -10, 10)
-            ok = (np.abs(q[2:]) < 100).all() and (np.abs(v) < 100).all() and q[1] > 0.7 \
+            ok = (
+                (np.abs(q[2:]) < 100).all()
+                and (np.abs(v) < 100).all()
+                and q[1] > 0.7
                 and abs(q[2]) < 0.2
+            )
             return q[0], bool(ok)
         if self.name == "halfcheetah":
             out[:8], out[8:17], out[17:20] = q[1:], v, d.xpos[self.torso]
@@ -96,13 +104,17 @@ def _mlp(obs_dim: int, act_dim: int, heads: int = 1) -> tuple[torch.nn.Module, l
     def view(lin):
         return lin.weight.detach().numpy().T, lin.bias.detach().numpy()
 
-    ws = [view(net["trunk"]), *[(*view(net[f"fc{k}"]), *view(net[f"out{k}"]))
-                                for k in range(heads)], net.log_std.detach().numpy()]
+    ws = [
+        view(net["trunk"]),
+        *[(*view(net[f"fc{k}"]), *view(net[f"out{k}"])) for k in range(heads)],
+        net.log_std.detach().numpy(),
+    ]
     return net, ws
 
 
-def _forward(ws: list, obs: np.ndarray, cuts: list[tuple[int, slice]],
-             rng: np.random.Generator) -> np.ndarray:
+def _forward(
+    ws: list, obs: np.ndarray, cuts: list[tuple[int, slice]], rng: np.random.Generator
+) -> np.ndarray:
     (tw, tb), heads, log_std = ws[0], ws[1:-1], ws[-1]
     h = np.maximum(obs.astype(np.float32) @ tw + tb, 0)
     mean = np.empty((len(obs), log_std.shape[1]), np.float32)
@@ -114,8 +126,15 @@ def _forward(ws: list, obs: np.ndarray, cuts: list[tuple[int, slice]],
     return mean + std * rng.standard_normal(mean.shape)
 
 
-def _episodes(sim: _Sim, goals: np.ndarray, ws: list, cuts: list, rng: np.random.Generator,
-              record: bool, horizon: int = 100) -> dict:
+def _episodes(
+    sim: _Sim,
+    goals: np.ndarray,
+    ws: list,
+    cuts: list,
+    rng: np.random.Generator,
+    record: bool,
+    horizon: int = 100,
+) -> dict:
     """Closed-loop episodes, one per goal: section timings, and the buffers if ``record``."""
     t_start = time.perf_counter()
     n, m, fs, dim = len(goals), sim.m, sim.fs, sim.raw_dim + 1
@@ -159,9 +178,18 @@ def _episodes(sim: _Sim, goals: np.ndarray, ws: list, cuts: list, rng: np.random
         if not alive.any():
             break
     total = time.perf_counter() - t_start
-    return {"physics": t_phys, "forwards": t_fwd, "total": total, "steps": steps,
-            "glue": total - t_phys - t_fwd, "obs": obs_buf[:t + 1], "act": act_buf[:t + 1],
-            "rew": rew[:t + 1], "mask": mask[:t + 1], "state0": state0}
+    return {
+        "physics": t_phys,
+        "forwards": t_fwd,
+        "total": total,
+        "steps": steps,
+        "glue": total - t_phys - t_fwd,
+        "obs": obs_buf[: t + 1],
+        "act": act_buf[: t + 1],
+        "rew": rew[: t + 1],
+        "mask": mask[: t + 1],
+        "state0": state0,
+    }
 
 
 def _physics_c(sim: _Sim, state0: np.ndarray, actions: np.ndarray) -> float:
@@ -197,8 +225,7 @@ class IterationFloor:
             out["physics_c"] = _physics_c(self.sim, ep["state0"], ep["act"])
         return out
 
-    def _update(self, obs: np.ndarray, act: np.ndarray, rew: np.ndarray,
-                mask: np.ndarray) -> None:
+    def _update(self, obs: np.ndarray, act: np.ndarray, rew: np.ndarray, mask: np.ndarray) -> None:
         h, n, _ = obs.shape
         g, acc = np.zeros((h, n)), np.zeros(n)
         for t in range(h - 1, -1, -1):  # discounted returns (gamma 0.95)
@@ -206,7 +233,7 @@ class IterationFloor:
             g[t] = acc
         s, gm = obs[mask], g[mask]
         tt = np.nonzero(mask)[0][:, None] / 100.0
-        feats = np.hstack([s, s * s, tt, tt ** 2, tt ** 3, np.ones_like(tt)])
+        feats = np.hstack([s, s * s, tt, tt**2, tt**3, np.ones_like(tt)])
         w = np.linalg.solve(feats.T @ feats + 1e-5 * np.eye(feats.shape[1]), feats.T @ gm)
         adv = gm - feats @ w  # lambda = 1: A = G - V
         adv = torch.from_numpy(((adv - adv.mean()) / (adv.std() + 1e-8)).astype(np.float32))
@@ -236,16 +263,22 @@ class TestFloor:
 
     __test__ = False  # not a pytest class
 
-    def __init__(self, name: str, goals: np.ndarray, keys: np.ndarray, episodes: int,
-                 heads: int, seed: int = 0):
+    def __init__(
+        self,
+        name: str,
+        goals: np.ndarray,
+        keys: np.ndarray,
+        episodes: int,
+        heads: int,
+        seed: int = 0,
+    ):
         self.sim = _Sim(name)
         self.rng = np.random.default_rng(seed)
         order = np.argsort(keys, kind="stable")
         self.goals = np.repeat(np.asarray(goals, float)[order], episodes)
         rows = np.repeat(np.asarray(keys)[order], episodes)
         cuts = [0, *(np.flatnonzero(rows[1:] != rows[:-1]) + 1), len(rows)]
-        self.cuts = [(int(rows[a]), slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:],
-                                                                 strict=True)]
+        self.cuts = [(int(rows[a]), slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
         self.net, self.ws = _mlp(self.sim.raw_dim + 1, self.sim.m.nu, heads)
 
     def run(self, replay: bool = True) -> dict:

@@ -43,8 +43,13 @@ GYM_IDS = {"hopper": "Hopper-v5", "halfcheetah": "HalfCheetah-v5", "ant": "Ant-v
 BATCH = 16
 
 
-def _replay_physics(family: LocomotionFamily, qpos0: np.ndarray, qvel0: np.ndarray,
-                    actions: np.ndarray, mask: np.ndarray) -> float:
+def _replay_physics(
+    family: LocomotionFamily,
+    qpos0: np.ndarray,
+    qvel0: np.ndarray,
+    actions: np.ndarray,
+    mask: np.ndarray,
+) -> float:
     """Seconds of mj_step (+ rnePostConstraint) for the masked steps, from the given states."""
     m = family.model
     fs = family.spec.frame_skip
@@ -66,12 +71,12 @@ def _replay_physics(family: LocomotionFamily, qpos0: np.ndarray, qvel0: np.ndarr
     return time.perf_counter() - t0
 
 
-def _full_physics(family: LocomotionFamily, rng: np.random.Generator,
-                  horizon: int = 100) -> float:
+def _full_physics(family: LocomotionFamily, rng: np.random.Generator, horizon: int = 100) -> float:
     """Seconds of 16 x ``horizon`` mj_step from reset states with uniform random actions."""
     # one MjData per episode (the family's Hopper and HalfCheetah run on mujoco.batch instead)
-    dyn = LocomotionDynamics(family.name, family.model, np.full((BATCH, 1),
-                                                                family.spec.v_max / 2), rng)
+    dyn = LocomotionDynamics(
+        family.name, family.model, np.full((BATCH, 1), family.spec.v_max / 2), rng
+    )
     dyn.reset()
     m, fs, ant = family.model, family.spec.frame_skip, family.name == "ant"
     actions = rng.uniform(-1.0, 1.0, size=(horizon, BATCH, family.act_dim))
@@ -88,8 +93,7 @@ def _full_physics(family: LocomotionFamily, rng: np.random.Generator,
 def _sync_vector_env(env_name: str, rng: np.random.Generator, horizon: int = 100) -> float:
     """Seconds of 100 steps of a 16-env SyncVectorEnv of gymnasium's env, policy included."""
     with quiet_mujoco():  # gymnasium's HalfCheetah XML warns on every compile
-        envs = gym.vector.SyncVectorEnv([lambda: gym.make(GYM_IDS[env_name])
-                                         for _ in range(BATCH)])
+        envs = gym.vector.SyncVectorEnv([lambda: gym.make(GYM_IDS[env_name]) for _ in range(BATCH)])
     try:
         obs_dim = envs.single_observation_space.shape[0] + 1  # + the target velocity
         act_dim = envs.single_action_space.shape[0]
@@ -140,9 +144,20 @@ def _bench(env_name: str, iterations: int) -> dict:
     def act(o):
         return policy.act_numpy(o, 0, rng)
 
-    rows: dict[str, list[float]] = {k: [] for k in (
-        "iteration", "collect", "physics", "policy", "update", "physics_full",
-        "sync_vector_env", "steps", "calls")}
+    rows: dict[str, list[float]] = {
+        k: []
+        for k in (
+            "iteration",
+            "collect",
+            "physics",
+            "policy",
+            "update",
+            "physics_full",
+            "sync_vector_env",
+            "steps",
+            "calls",
+        )
+    }
     collect(env, act, family.horizon)  # warm-up (allocations, first-call costs)
     algo.update(collect(env, act, family.horizon), 0)
     starts.clear()
@@ -176,16 +191,27 @@ def _bench(env_name: str, iterations: int) -> dict:
     return _summary(env_name, iterations, family.horizon, rows)
 
 
-def _summary(env_name: str, iterations: int, horizon: int,
-             rows: dict[str, list[float]]) -> dict:
+def _summary(env_name: str, iterations: int, horizon: int, rows: dict[str, list[float]]) -> dict:
     """The medians of the per-iteration ``rows`` (seconds) in ms, per-step us and the ratio."""
     med = {k: float(np.median(v)) for k, v in rows.items()}
-    ms = {k: med[k] * 1e3 for k in ("iteration", "collect", "physics", "policy", "update",
-                                    "physics_full", "sync_vector_env")}
+    ms = {
+        k: med[k] * 1e3
+        for k in (
+            "iteration",
+            "collect",
+            "physics",
+            "policy",
+            "update",
+            "physics_full",
+            "sync_vector_env",
+        )
+    }
     steps = med["steps"]
     # per-iteration ratios first, then their median: robust to a noisy neighbour on the machine
-    ratios = [rows["iteration"][i] / (rows["physics"][i] + rows["policy"][i] + rows["update"][i])
-              for i in range(iterations)]
+    ratios = [
+        rows["iteration"][i] / (rows["physics"][i] + rows["policy"][i] + rows["update"][i])
+        for i in range(iterations)
+    ]
     full_steps = BATCH * horizon
     return {
         "env": env_name,

@@ -20,9 +20,13 @@ from dacorl.tracking.mcap_sink import McapSink
 BUDGET_PCT = 3.0
 
 
-def quick_run_records(num_tasks: int = 50, iterations_per_task: int = 100, eval_every: int = 10,
-                      feature_dim: int = 4,
-                      seed: int = 0) -> Iterator[tuple[str | None, dict]]:
+def quick_run_records(
+    num_tasks: int = 50,
+    iterations_per_task: int = 100,
+    eval_every: int = 10,
+    feature_dim: int = 4,
+    seed: int = 0,
+) -> Iterator[tuple[str | None, dict]]:
     """(topic, record) in the runner's order for a run of this shape; a ``None`` topic marks
     a ``tracker.flush()``. Shapes and types follow the runner (numpy arrays included)."""
     rng = np.random.default_rng(seed)
@@ -36,21 +40,43 @@ def quick_run_records(num_tasks: int = 50, iterations_per_task: int = 100, eval_
         if new:
             cents.append(feat)
         k = len(cents)
-        yield "/period", {"period": period, "context": period % 4, "true_context": period % 4,
-                          "new_context": new, "feature": feat,
-                          "task_params": rng.uniform(-0.5, 0.5, size=2), "num_contexts": k,
-                          "posterior": rng.dirichlet(np.ones(k + 1)).tolist(),
-                          "counts": [1.0] * k, "centroids": np.stack(cents).tolist()}
+        yield (
+            "/period",
+            {
+                "period": period,
+                "context": period % 4,
+                "true_context": period % 4,
+                "new_context": new,
+                "feature": feat,
+                "task_params": rng.uniform(-0.5, 0.5, size=2),
+                "num_contexts": k,
+                "posterior": rng.dirichlet(np.ones(k + 1)).tolist(),
+                "counts": [1.0] * k,
+                "centroids": np.stack(cents).tolist(),
+            },
+        )
         if new:
-            yield "/event", {"global_iteration": period * iterations_per_task,
-                             "kind": "new_context", "text": f"context {k - 1}"}
+            yield (
+                "/event",
+                {
+                    "global_iteration": period * iterations_per_task,
+                    "kind": "new_context",
+                    "text": f"context {k - 1}",
+                },
+            )
         for it in range(iterations_per_task):
             gi = period * iterations_per_task + it + 1
-            rec = {"global_iteration": gi, "period": period, "iteration": it + 1,
-                   "context": period % 4, "train_return": float(rng.normal(-50, 10)),
-                   "loss_rl": float(rng.normal()), "loss_total": float(rng.normal()),
-                   "grad_norm": float(rng.uniform()),
-                   "wall_time_s": time.perf_counter() - t0}
+            rec = {
+                "global_iteration": gi,
+                "period": period,
+                "iteration": it + 1,
+                "context": period % 4,
+                "train_return": float(rng.normal(-50, 10)),
+                "loss_rl": float(rng.normal()),
+                "loss_total": float(rng.normal()),
+                "grad_norm": float(rng.uniform()),
+                "wall_time_s": time.perf_counter() - t0,
+            }
             if period:
                 rec["loss_distill"] = float(rng.uniform())
             yield "/train", rec
@@ -58,15 +84,30 @@ def quick_run_records(num_tasks: int = 50, iterations_per_task: int = 100, eval_
                 continue
             returns = rng.normal(-50, 10, size=num_tasks)
             r_ave.append(float(returns.mean()))
-            yield "/test", {"global_iteration": gi, "period": period, "iteration": it + 1,
-                            "returns": returns,
-                            "policy_keys": rng.integers(0, 4, size=num_tasks),
-                            "R_ave": r_ave[-1], "R_bar_ave": float(np.mean(r_ave)),
-                            "forgetting": float(rng.normal()) if period else None,
-                            "wall_time_s": time.perf_counter() - t0}
+            yield (
+                "/test",
+                {
+                    "global_iteration": gi,
+                    "period": period,
+                    "iteration": it + 1,
+                    "returns": returns,
+                    "policy_keys": rng.integers(0, 4, size=num_tasks),
+                    "R_ave": r_ave[-1],
+                    "R_bar_ave": float(np.mean(r_ave)),
+                    "forgetting": float(rng.normal()) if period else None,
+                    "wall_time_s": time.perf_counter() - t0,
+                },
+            )
             yield None, {}
-    yield "/summary", {"R_bar_ave": float(np.mean(r_ave)), "R_ave": r_ave,
-                       "num_contexts": 4, "iterations": num_tasks * iterations_per_task}
+    yield (
+        "/summary",
+        {
+            "R_bar_ave": float(np.mean(r_ave)),
+            "R_ave": r_ave,
+            "num_contexts": 4,
+            "iterations": num_tasks * iterations_per_task,
+        },
+    )
 
 
 def _push(sinks: list[Sink], records: list) -> float:
@@ -95,9 +136,16 @@ def _reduced_run_wall(scale: int) -> float:
     conf = Path(__file__).resolve().parents[1] / "conf"
     ipt = 100 // scale
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose("config", overrides=[
-            "protocol=quick", f"protocol.iterations_per_task={ipt}",
-            f"protocol.eval_every={ipt}", "tracking.rerun=false", "progress=false"])
+        cfg = compose(
+            "config",
+            overrides=[
+                "protocol=quick",
+                f"protocol.iterations_per_task={ipt}",
+                f"protocol.eval_every={ipt}",
+                "tracking.rerun=false",
+                "progress=false",
+            ],
+        )
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         run(cfg, tmp)
@@ -120,9 +168,14 @@ def bench_logging(quick_run_wall_s: float | None = None, *, scale: int = 10) -> 
 
         def rerun_sink(name: str) -> RerunSink:
             # the PCA context map is the costlier of the two map spaces
-            return RerunSink(d / name, name="bench", iterations_per_task=100,
-                             properties={"protocol": {"name": "quick"}}, map_space="feature",
-                             logger=None)
+            return RerunSink(
+                d / name,
+                name="bench",
+                iterations_per_task=100,
+                properties={"protocol": {"name": "quick"}},
+                map_space="feature",
+                logger=None,
+            )
 
         # both first: it pays rerun's one-off start-up, as a real run does
         both_s = _push([McapSink(d / "both.mcap"), rerun_sink("both.rrd")], records)

@@ -54,8 +54,14 @@ class _Heads:
 
 
 def _naive(family: LocomotionFamily, rng: np.random.Generator) -> ComposedMethod:
-    layout = SharedHeads(family.obs_dim, family.act_dim, PPOConfig(name="ppo"), mode="single",
-                         head_init="nearest_head", rng=rng)
+    layout = SharedHeads(
+        family.obs_dim,
+        family.act_dim,
+        PPOConfig(name="ppo"),
+        mode="single",
+        head_init="nearest_head",
+        rng=rng,
+    )
     m = ComposedMethod("naive", FeatureContexts(SingleContext()), layout, [], rng=rng)
     m.start_period(0, None, 0)
     return m
@@ -77,8 +83,14 @@ def _timed(f) -> tuple[float, object]:
     return time.perf_counter() - t0, out
 
 
-def bench_floors(env_name: str = "halfcheetah", repeats: int = 5, tasks: int = 50,
-                 episodes: int = 10, heads: int = 4, test: bool = True) -> dict:
+def bench_floors(
+    env_name: str = "halfcheetah",
+    repeats: int = 5,
+    tasks: int = 50,
+    episodes: int = 10,
+    heads: int = 4,
+    test: bool = True,
+) -> dict:
     """Medians (ms) and ratios of the jobs above over ``repeats`` interleaved rounds."""
     use_one_thread()
     torch.manual_seed(0)
@@ -91,8 +103,10 @@ def bench_floors(env_name: str = "halfcheetah", repeats: int = 5, tasks: int = 5
     keys = rng.integers(0, heads, tasks)
     test_policy = MultiHeadPolicy(family.obs_dim, family.act_dim, num_heads=heads)
     shim = _Heads(test_policy)
-    floor_it, floor_test = IterationFloor(env_name), TestFloor(env_name, goals, keys, episodes,
-                                                               heads)
+    floor_it, floor_test = (
+        IterationFloor(env_name),
+        TestFloor(env_name, goals, keys, episodes, heads),
+    )
 
     def iteration():
         ro = collect(env, lambda o: method.act(o, rng), family.horizon)
@@ -126,8 +140,9 @@ def bench_floors(env_name: str = "halfcheetah", repeats: int = 5, tasks: int = 5
             with _patched(dacorl.evaluation, "collect", counted_collect):
                 t, steps = _timed(dacorl_test)
             add("test", {"total": t, "steps": steps})
-    return _summary(env_name, repeats, rows, dict(tasks=tasks, episodes=episodes, heads=heads,
-                                                  test=test))
+    return _summary(
+        env_name, repeats, rows, dict(tasks=tasks, episodes=episodes, heads=heads, test=test)
+    )
 
 
 def _summary(env_name: str, repeats: int, rows: dict[str, list[float]], setting: dict) -> dict:
@@ -139,17 +154,24 @@ def _summary(env_name: str, repeats: int, rows: dict[str, list[float]], setting:
         return float(np.median(n / d))
 
     med = {k: statistics.median(v) * (1 if k.endswith("steps") else 1e3) for k, v in rows.items()}
-    q = {"iteration/floor": ratio("iteration", "total"),
-         "iteration/parts": ratio("iteration", "physics", "forwards", "update"),
-         "floor_iteration/parts": ratio("floor_iteration", "physics", "forwards", "update")}
+    q = {
+        "iteration/floor": ratio("iteration", "total"),
+        "iteration/parts": ratio("iteration", "physics", "forwards", "update"),
+        "floor_iteration/parts": ratio("floor_iteration", "physics", "forwards", "update"),
+    }
     if setting["test"]:
-        q.update({"test/physics": ratio("test", "physics"),
-                  "test/physics+forwards": ratio("test", "physics", "forwards"),
-                  "floor_test/physics": ratio("floor_test", "physics")})
+        q.update(
+            {
+                "test/physics": ratio("test", "physics"),
+                "test/physics+forwards": ratio("test", "physics", "forwards"),
+                "floor_test/physics": ratio("floor_test", "physics"),
+            }
+        )
     if "floor_iteration_physics_c" in rows:  # HalfCheetah: its replay is exact
         q["iteration/parts_c"] = ratio("iteration", "physics_c", "forwards", "update")
-        q["floor_physics/physics_c"] = float(np.median(
-            np.array(rows["floor_iteration_physics"]) / rows["floor_iteration_physics_c"]))
+        q["floor_physics/physics_c"] = float(
+            np.median(np.array(rows["floor_iteration_physics"]) / rows["floor_iteration_physics_c"])
+        )
         if setting["test"]:
             q["test/physics_c"] = ratio("test", "physics_c")
     return {"env": env_name, "repeats": repeats, **setting, "median_ms": med, "ratios": q}
@@ -164,25 +186,33 @@ def print_floors(r: dict) -> None:
         return f"; one mujoco.rollout call {m[k]:.1f}" if k in m else ""
 
     per_step = "" if r["env"] == "halfcheetah" else ", per env step"
-    print(f"{r['env']} against its independent floors (medians of {r['repeats']}, ms; "
-          f"ratios per repeat{per_step})")
-    print(f"  iteration {m['iteration_total']:.1f} ({m['iteration_steps']:.0f} steps); floor "
-          f"{m['floor_iteration_total']:.1f} ({m['floor_iteration_steps']:.0f} steps: physics "
-          f"{m['floor_iteration_physics']:.1f}, forwards {m['floor_iteration_forwards']:.1f}, "
-          f"update {m['floor_iteration_update']:.1f}, glue {m['floor_iteration_glue']:.1f}"
-          f"{c('iteration')})")
+    print(
+        f"{r['env']} against its independent floors (medians of {r['repeats']}, ms; "
+        f"ratios per repeat{per_step})"
+    )
+    print(
+        f"  iteration {m['iteration_total']:.1f} ({m['iteration_steps']:.0f} steps); floor "
+        f"{m['floor_iteration_total']:.1f} ({m['floor_iteration_steps']:.0f} steps: physics "
+        f"{m['floor_iteration_physics']:.1f}, forwards {m['floor_iteration_forwards']:.1f}, "
+        f"update {m['floor_iteration_update']:.1f}, glue {m['floor_iteration_glue']:.1f}"
+        f"{c('iteration')})"
+    )
     line = f"    {q['iteration/floor']:.2f}x floor, {q['iteration/parts']:.2f}x its parts"
     if "iteration/parts_c" in q:
         line += f", {q['iteration/parts_c']:.2f}x its parts with the rollout's physics"
     print(line)
     if not r["test"]:
         return
-    print(f"  test ({r['tasks']} tasks x {r['episodes']} episodes, {r['heads']} heads) "
-          f"{m['test_total']:.1f} ({m['test_steps']:.0f} steps); floor physics "
-          f"{m['floor_test_physics']:.1f} ({m['floor_test_steps']:.0f} steps; forwards "
-          f"{m['floor_test_forwards']:.1f}, glue {m['floor_test_glue']:.1f}{c('test')})")
-    line = (f"    {q['test/physics']:.2f}x its physics floor, {q['test/physics+forwards']:.2f}x "
-            "physics + forwards")
+    print(
+        f"  test ({r['tasks']} tasks x {r['episodes']} episodes, {r['heads']} heads) "
+        f"{m['test_total']:.1f} ({m['test_steps']:.0f} steps); floor physics "
+        f"{m['floor_test_physics']:.1f} ({m['floor_test_steps']:.0f} steps; forwards "
+        f"{m['floor_test_forwards']:.1f}, glue {m['floor_test_glue']:.1f}{c('test')})"
+    )
+    line = (
+        f"    {q['test/physics']:.2f}x its physics floor, {q['test/physics+forwards']:.2f}x "
+        "physics + forwards"
+    )
     if "test/physics_c" in q:
         line += f", {q['test/physics_c']:.2f}x the rollout's physics"
     print(line)

@@ -41,16 +41,27 @@ from dacorl.threads import use_one_thread
 
 
 def _cfg(method: str) -> DictConfig:
-    return OmegaConf.create({
-        "method": {"name": method, "kd_lambda": 1.0, "distill_current_head": False,
-                   "distill_states": 256},
-        "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
-        "head_init": {"name": "nearest_head"},
-    })
+    return OmegaConf.create(
+        {
+            "method": {
+                "name": method,
+                "kd_lambda": 1.0,
+                "distill_current_head": False,
+                "distill_states": 256,
+            },
+            "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
+            "head_init": {"name": "nearest_head"},
+        }
+    )
 
 
-def _floor_iteration(policy: MultiHeadPolicy, opt: torch.optim.Optimizer, obs_dim: int,
-                     rng: np.random.Generator, teacher: MultiHeadPolicy | None = None) -> None:
+def _floor_iteration(
+    policy: MultiHeadPolicy,
+    opt: torch.optim.Optimizer,
+    obs_dim: int,
+    rng: np.random.Generator,
+    teacher: MultiHeadPolicy | None = None,
+) -> None:
     obs = rng.normal(size=(16, obs_dim)).astype(np.float32)
     states, acts = np.empty((100, 16, obs_dim), np.float32), np.empty((100, 16, 2), np.float32)
     for t in range(100):
@@ -69,28 +80,49 @@ def _floor_iteration(policy: MultiHeadPolicy, opt: torch.optim.Optimizer, obs_di
             mean = policy.heads[k](h)
             with torch.no_grad():
                 t_mean = teacher.heads[k](ht)
-            loss = loss + gaussian_kl(mean, policy.heads[k].log_std, t_mean,
-                                      teacher.heads[k].log_std).mean()
+            loss = (
+                loss
+                + gaussian_kl(
+                    mean, policy.heads[k].log_std, t_mean, teacher.heads[k].log_std
+                ).mean()
+            )
     opt.zero_grad()
     loss.backward()
     torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
     opt.step()
 
 
-def _method(name: str, family: NavigationFamily, heads: int,
-            rng: np.random.Generator) -> ComposedMethod:
+def _method(
+    name: str, family: NavigationFamily, heads: int, rng: np.random.Generator
+) -> ComposedMethod:
     cfg = _cfg(name)
     if name == "naive":
-        layout = SharedHeads(family.obs_dim, family.act_dim, cfg.algo, mode="single",
-                             head_init="nearest_head", rng=rng)
+        layout = SharedHeads(
+            family.obs_dim,
+            family.act_dim,
+            cfg.algo,
+            mode="single",
+            head_init="nearest_head",
+            rng=rng,
+        )
         m = ComposedMethod("naive", FeatureContexts(SingleContext()), layout, [], rng=rng)
         m.start_period(0, None, 0)
         return m
     det = CRPContextDetector(alpha=1e9, sigma=1e-3)  # every task its own context
-    layout = SharedHeads(family.obs_dim, family.act_dim, cfg.algo, mode="expandable",
-                         head_init="nearest_head", rng=rng)
-    guard = Distillation(cfg.method.kd_lambda, states=cfg.method.distill_states,
-                         current_head=cfg.method.distill_current_head, rng=rng)
+    layout = SharedHeads(
+        family.obs_dim,
+        family.act_dim,
+        cfg.algo,
+        mode="expandable",
+        head_init="nearest_head",
+        rng=rng,
+    )
+    guard = Distillation(
+        cfg.method.kd_lambda,
+        states=cfg.method.distill_states,
+        current_head=cfg.method.distill_current_head,
+        rng=rng,
+    )
     m = ComposedMethod("dacorl", FeatureContexts(det), layout, [guard], rng=rng)
 
     class _X:  # a one-task exploration stand-in: only the feature is read
@@ -102,8 +134,13 @@ def _method(name: str, family: NavigationFamily, heads: int,
     return m
 
 
-def _gym_loop(policy: MultiHeadPolicy, opt: torch.optim.Optimizer, nav_type: int,
-              task: np.ndarray, rng: np.random.Generator) -> None:
+def _gym_loop(
+    policy: MultiHeadPolicy,
+    opt: torch.optim.Optimizer,
+    nav_type: int,
+    task: np.ndarray,
+    rng: np.random.Generator,
+) -> None:
     envs = [gym.make("dacorl/Navigation-v0", nav_type=nav_type, task=task) for _ in range(16)]
     obs_l, act_l, rew_l = [], [], []
     for env in envs:
@@ -145,27 +182,33 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     floors_k = {}
     for k in (2, 5):  # floors that include the distillation math over k heads
         p = MultiHeadPolicy(family.obs_dim, 2, num_heads=k)
-        floors_k[k] = (p, torch.optim.SGD(p.parameters(), lr=0.02),
-                       copy.deepcopy(p).requires_grad_(False))
+        floors_k[k] = (
+            p,
+            torch.optim.SGD(p.parameters(), lr=0.02),
+            copy.deepcopy(p).requires_grad_(False),
+        )
     gym_policy = MultiHeadPolicy(family.obs_dim, 2)
     gym_opt = torch.optim.SGD(gym_policy.parameters(), lr=0.02)
-    methods = {"naive": _method("naive", family, 1, rng),
-               "dacorl_k1": _method("dacorl", family, 2, rng),  # 2nd period: teacher on
-               "dacorl_k5": _method("dacorl", family, 5, rng)}
+    methods = {
+        "naive": _method("naive", family, 1, rng),
+        "dacorl_k1": _method("dacorl", family, 2, rng),  # 2nd period: teacher on
+        "dacorl_k5": _method("dacorl", family, 5, rng),
+    }
 
     def runner_iteration(m):
         def f():
             ro = collect(env, lambda o: m.act(o, rng), family.horizon)
             m.update(ro)
+
         return f
 
-    jobs = {"floor": lambda: _floor_iteration(floor_policy, floor_opt, family.obs_dim, rng),
-            "floor_k2": lambda: _floor_iteration(*floors_k[2][:2], family.obs_dim, rng,
-                                                 floors_k[2][2]),
-            "floor_k5": lambda: _floor_iteration(*floors_k[5][:2], family.obs_dim, rng,
-                                                 floors_k[5][2]),
-            **{k: runner_iteration(m) for k, m in methods.items()},
-            "gym_loop": lambda: _gym_loop(gym_policy, gym_opt, nav_type, seq.params[0], rng)}
+    jobs = {
+        "floor": lambda: _floor_iteration(floor_policy, floor_opt, family.obs_dim, rng),
+        "floor_k2": lambda: _floor_iteration(*floors_k[2][:2], family.obs_dim, rng, floors_k[2][2]),
+        "floor_k5": lambda: _floor_iteration(*floors_k[5][:2], family.obs_dim, rng, floors_k[5][2]),
+        **{k: runner_iteration(m) for k, m in methods.items()},
+        "gym_loop": lambda: _gym_loop(gym_policy, gym_opt, nav_type, seq.params[0], rng),
+    }
     times: dict[str, list[float]] = {k: [] for k in jobs}
     for f in jobs.values():  # warm-up
         f()
@@ -180,8 +223,9 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
     out = {"env": env_name, "repeats": repeats, "median_ms": med}
     out["ratio_to_floor"] = {k: med[k] / med["floor"] for k in med if k != "floor"}
     # DaCoRL against the floor that includes the same distillation math
-    out["ratio_to_own_floor"] = {"dacorl_k1": med["dacorl_k1"] / med["floor_k2"],
-                                 "dacorl_k5": med["dacorl_k5"] / med["floor_k5"]}
+    out["ratio_to_own_floor"] = {
+        "dacorl_k1": med["dacorl_k1"] / med["floor_k2"],
+        "dacorl_k5": med["dacorl_k5"] / med["floor_k5"],
+    }
     # dacorl_k1 has heads 0 and 1 (a period after the first); "k1" names one distilled head
     return out
-

@@ -37,5 +37,6 @@ def build_method(cfg, setup: RunSetup):
     """The method of ``cfg.method`` for this family, on the learning stream ``method``."""
     from dacorl.methods import make_method  # torch: only when a method is built
 
-    return make_method(cfg, setup.family.obs_dim, setup.family.act_dim,
-                       streams.learning(cfg.seed, "method"))
+    return make_method(
+        cfg, setup.family.obs_dim, setup.family.act_dim, streams.learning(cfg.seed, "method")
+    )

@@ -35,21 +35,29 @@ class RecordCallback(Callback):
 
     def on_events(self, loop, global_iteration, events):
         for kind, text in events:
-            self.tracker.log("/event", {"global_iteration": global_iteration, "kind": kind,
-                                        "text": text})
+            self.tracker.log(
+                "/event", {"global_iteration": global_iteration, "kind": kind, "text": text}
+            )
             log.info("event at iteration %d: %s: %s", global_iteration, kind, text)
 
     def on_test(self, loop, record, period_done):
         self.tracker.log("/test", record)
         if period_done:  # what the agent does, for the viewer (its own stream: no result moves)
             episodes = period_episodes(
-                loop, record, streams.learning(loop.s.seed, "episodes", record["period"]))
+                loop, record, streams.learning(loop.s.seed, "episodes", record["period"])
+            )
             if episodes is not None:
                 self.tracker.log("/episodes", episodes)
             seq, p = loop.setup.tasks, record["period"]
-            log.info("period %d/%d: context %d (true %d), K=%d, R_ave %.3f", p + 1,
-                     seq.num_tasks, loop.state.context, seq.labels[p],
-                     loop.method.num_contexts, record["R_ave"])
+            log.info(
+                "period %d/%d: context %d (true %d), K=%d, R_ave %.3f",
+                p + 1,
+                seq.num_tasks,
+                loop.state.context,
+                seq.labels[p],
+                loop.method.num_contexts,
+                record["R_ave"],
+            )
 
 
 class FlushCallback(Callback):
@@ -77,8 +85,10 @@ class CheckpointCallback(Callback):
         st.log_counts = dict(self.tracker.counts)
         run = st.to_plain()
         run["elapsed_s"] = loop.elapsed()
-        save_checkpoint(self.out_dir, {"run": run, "method": loop.method.state_dict(),
-                                       "torch_rng": torch.get_rng_state()})
+        save_checkpoint(
+            self.out_dir,
+            {"run": run, "method": loop.method.state_dict(), "torch_rng": torch.get_rng_state()},
+        )
 
     def on_test(self, loop, record, period_done):
         self.save(loop)
@@ -91,16 +101,25 @@ class ProgressCallback(Callback):
     """A terminal progress bar (stderr, only on a terminal; never in the log file)."""
 
     def __init__(self, total: int, done: int, enabled: bool):
-        self.bar = tqdm(total=total, initial=done, file=sys.stderr, dynamic_ncols=True,
-                        leave=False, disable=not (enabled and sys.stderr.isatty()))
+        self.bar = tqdm(
+            total=total,
+            initial=done,
+            file=sys.stderr,
+            dynamic_ncols=True,
+            leave=False,
+            disable=not (enabled and sys.stderr.isatty()),
+        )
 
     def on_iteration(self, loop, record):
         self.bar.update(1)
 
     def on_test(self, loop, record, period_done):
-        self.bar.set_postfix(period=f"{record['period'] + 1}/{loop.setup.tasks.num_tasks}",
-                             R_ave=f"{record['R_ave']:.2f}", K=loop.method.num_contexts,
-                             refresh=False)
+        self.bar.set_postfix(
+            period=f"{record['period'] + 1}/{loop.setup.tasks.num_tasks}",
+            R_ave=f"{record['R_ave']:.2f}",
+            K=loop.method.num_contexts,
+            refresh=False,
+        )
 
     def close(self) -> None:
         self.bar.close()

@@ -62,13 +62,17 @@ def _read(path: Path) -> dict:
     try:
         data = torch.load(io.BytesIO(payload), weights_only=True)
     except pickle.UnpicklingError:
-        raise CheckpointError(f"{path.name}: refused: it holds pickled objects, not plain data "
-                              "(loading it could run code)") from None
+        raise CheckpointError(
+            f"{path.name}: refused: it holds pickled objects, not plain data "
+            "(loading it could run code)"
+        ) from None
     if not (isinstance(data, dict) and data.get("format") == STATE_FORMAT):
         raise CheckpointError(f"{path.name}: not a checkpoint of this platform")
     if data.get("version") != STATE_VERSION:
-        raise CheckpointError(f"{path.name}: state version {data.get('version')!r}, this "
-                              f"platform reads {STATE_VERSION}")
+        raise CheckpointError(
+            f"{path.name}: state version {data.get('version')!r}, this "
+            f"platform reads {STATE_VERSION}"
+        )
     return data["state"]
 
 
@@ -85,6 +89,8 @@ def load_checkpoint(out_dir: Path) -> dict | None:
             log.warning("checkpoint %s unusable (%s); trying the previous one", path, e)
             problems.append(str(e))
     if problems:
-        raise CheckpointError(f"no usable checkpoint in {out_dir} ({'; '.join(problems)}); "
-                              "delete them to start afresh")
+        raise CheckpointError(
+            f"no usable checkpoint in {out_dir} ({'; '.join(problems)}); "
+            "delete them to start afresh"
+        )
     return None

@@ -184,8 +184,11 @@ RANGES: tuple[tuple[str, Callable, str], ...] = (
     ("algo.clip", lambda v: v > 0, "> 0"),
     ("algo.gae_lambda", lambda v: 0 <= v <= 1, "in [0, 1]"),
     ("tasks.min_center_distance", lambda v: v >= 0, ">= 0"),
-    ("tasks.cluster_sizes", lambda v: len(v) > 0 and min(v) >= 1,
-     "a non-empty list of integers >= 1"),
+    (
+        "tasks.cluster_sizes",
+        lambda v: len(v) > 0 and min(v) >= 1,
+        "a non-empty list of integers >= 1",
+    ),
     ("context.alpha", lambda v: v >= 0, ">= 0"),
     ("context.sigma", lambda v: v > 0, "> 0"),
     ("context.feature_episodes", lambda v: v >= 1, ">= 1"),
@@ -210,11 +213,16 @@ RANGES: tuple[tuple[str, Callable, str], ...] = (
 #: the keys of LLIRL's environment-model context model (checked when it is composed)
 ENV_MODEL_RANGES: tuple[tuple[str, Callable, str], ...] = (
     ("method.variant", lambda v: v in LLIRL_VARIANTS, f"one of {', '.join(LLIRL_VARIANTS)}"),
-    ("method.target", lambda v: v is None or v in LLIRL_TARGETS,
-     f"one of {', '.join(LLIRL_TARGETS)} (or null)"),
+    (
+        "method.target",
+        lambda v: v is None or v in LLIRL_TARGETS,
+        f"one of {', '.join(LLIRL_TARGETS)} (or null)",
+    ),
     *((f"method.{k}", lambda v: v > 0, "> 0") for k in ("sigma", "concentration", "model_lr")),
-    *((f"method.{k}", lambda v: v >= 1, ">= 1")
-      for k in ("window", "window_stride", "model_hidden", "model_batch")),
+    *(
+        (f"method.{k}", lambda v: v >= 1, ">= 1")
+        for k in ("window", "window_stride", "model_hidden", "model_batch")
+    ),
 )
 _ABSENT = object()
 
@@ -223,8 +231,11 @@ def _check_ranges(cfg, ranges) -> None:
     for key, ok, allowed in ranges:
         v = OmegaConf.select(cfg, key, default=_ABSENT)
         if v is not _ABSENT and not ok(v):
-            _bad("head_init" if key == "head_init.name" else key, allowed,
-                 list(v) if isinstance(v, ListConfig) else v)
+            _bad(
+                "head_init" if key == "head_init.name" else key,
+                allowed,
+                list(v) if isinstance(v, ListConfig) else v,
+            )
 
 
 def _check_numbers(cfg) -> None:
@@ -242,8 +253,11 @@ def _check_names(cfg) -> None:
     """Names the registry knows: sinks, the env family, the method's composition."""
     sinks = list(cfg.tracking.sinks)
     if "mcap" not in sinks or any(s not in SINKS for s in sinks) or len(set(sinks)) < len(sinks):
-        _bad("tracking.sinks", f"a list of {', '.join(SINKS)} without repeats, mcap included "
-             "(the canonical record)", sinks)
+        _bad(
+            "tracking.sinks",
+            f"a list of {', '.join(SINKS)} without repeats, mcap included (the canonical record)",
+            sinks,
+        )
     if cfg.env.family not in ENV_FAMILIES:
         _bad("env.family", f"one of {', '.join(ENV_FAMILIES)}", cfg.env.family)
     m = cfg.method
@@ -251,13 +265,18 @@ def _check_names(cfg) -> None:
     if problem:
         raise ConfigError(problem)
     if m.ewc_trigger == "shift" and "ewc" in m.guards and m.context_model != "reward_shift":
-        _bad("method.ewc_trigger", "period unless method.context_model=reward_shift (only it "
-             "detects shifts)", m.ewc_trigger)
+        _bad(
+            "method.ewc_trigger",
+            "period unless method.context_model=reward_shift (only it detects shifts)",
+            m.ewc_trigger,
+        )
     needs = {"reward_shift": "long_window", "env_models": "variant", "kmeans": "num_contexts"}
     if m.context_model in needs and needs[m.context_model] not in m:
-        raise ConfigError(f"method.context_model={m.context_model} needs its keys (e.g. "
-                          f"method.{needs[m.context_model]}): start from the method that uses "
-                          "it (method=crlunsup_ewc, llirl or cdkd) and rename it")
+        raise ConfigError(
+            f"method.context_model={m.context_model} needs its keys (e.g. "
+            f"method.{needs[m.context_model]}): start from the method that uses "
+            "it (method=crlunsup_ewc, llirl or cdkd) and rename it"
+        )
     if m.context_model == "env_models":
         _check_ranges(cfg, ENV_MODEL_RANGES)
 
@@ -265,12 +284,14 @@ def _check_names(cfg) -> None:
 def _check_sizes(cfg) -> None:
     p, t = cfg.protocol, cfg.tasks
     if p.eval_every < 1 or p.iterations_per_task % p.eval_every:
-        _bad("protocol.eval_every", f"a divisor of protocol.iterations_per_task "
-             f"({p.iterations_per_task})", p.eval_every)
+        _bad(
+            "protocol.eval_every",
+            f"a divisor of protocol.iterations_per_task ({p.iterations_per_task})",
+            p.eval_every,
+        )
     total = sum(t.cluster_sizes)
     if not 1 <= t.num_tasks <= total:
-        _bad("tasks.num_tasks", f"in [1, {total}] (the sum of tasks.cluster_sizes)",
-             t.num_tasks)
+        _bad("tasks.num_tasks", f"in [1, {total}] (the sum of tasks.cluster_sizes)", t.num_tasks)
 
 
 def validate(cfg) -> None:
@@ -296,5 +317,7 @@ def check_writable(directory: str | os.PathLike) -> None:
             trial = Path(tempfile.mkdtemp(dir=probe))
             trial.rmdir()
     except OSError as e:
-        raise ConfigError(f"hydra.run.dir / hydra.sweep.dir must be a writable location "
-                          f"(cannot write under {probe} for {d}: {e.strerror or e})") from None
+        raise ConfigError(
+            f"hydra.run.dir / hydra.sweep.dir must be a writable location "
+            f"(cannot write under {probe} for {d}: {e.strerror or e})"
+        ) from None

@@ -9,9 +9,16 @@ from dacorl.methods.base import Method
 from dacorl.rollout import collect
 
 
-def evaluate(method: Method, family: TaskFamily, params: np.ndarray, perm: np.ndarray,
-             keys: np.ndarray, episodes: int, rng: np.random.Generator,
-             deterministic: bool = False) -> np.ndarray:
+def evaluate(
+    method: Method,
+    family: TaskFamily,
+    params: np.ndarray,
+    perm: np.ndarray,
+    keys: np.ndarray,
+    episodes: int,
+    rng: np.random.Generator,
+    deterministic: bool = False,
+) -> np.ndarray:
     """Mean undiscounted return of ``episodes`` test episodes on each task (N,).
 
     Task i is run with the policy ``keys[i]`` chosen by ``method.select``.

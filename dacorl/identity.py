@@ -44,13 +44,18 @@ def differences(recorded: dict, current: dict) -> list[str]:
     a, b = _flat(recorded), _flat(current)
     for d in (a, b):
         d.update({k: v for k, v in ADDED_KEYS.items() if k not in d})
-    return [f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
-            for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
+    return [
+        f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
+        for k in sorted(set(a) | set(b))
+        if a.get(k, "(absent)") != b.get(k, "(absent)")
+    ]
 
 
 def write_identity(out_dir: Path, cfg) -> None:
-    write_atomic(Path(out_dir) / IDENTITY,
-                 json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True))
+    write_atomic(
+        Path(out_dir) / IDENTITY,
+        json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True),
+    )
 
 
 def check_identity(out_dir: Path, cfg) -> None:
@@ -62,11 +67,15 @@ def check_identity(out_dir: Path, cfg) -> None:
     try:
         recorded = json.loads(path.read_text())["config"]
     except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ConfigError(f"{path} is unreadable ({e}); cannot tell which run this directory "
-                          "holds: choose another hydra.run.dir") from None
+        raise ConfigError(
+            f"{path} is unreadable ({e}); cannot tell which run this directory "
+            "holds: choose another hydra.run.dir"
+        ) from None
     diff = differences(recorded, experiment_config(cfg))
     if diff:
         shown = "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
-        raise ConfigError(f"resume=true with a config that differs from the run in {out_dir} "
-                          f"({shown}): resume with the run's values, or choose another "
-                          "hydra.run.dir")
+        raise ConfigError(
+            f"resume=true with a config that differs from the run in {out_dir} "
+            f"({shown}): resume with the run's values, or choose another "
+            "hydra.run.dir"
+        )

@@ -40,8 +40,9 @@ class Callback:
 
     def on_iteration(self, loop: ContinualLoop, record: dict) -> None: ...
 
-    def on_events(self, loop: ContinualLoop, global_iteration: int,
-                  events: list[tuple[str, str]]) -> None: ...
+    def on_events(
+        self, loop: ContinualLoop, global_iteration: int, events: list[tuple[str, str]]
+    ) -> None: ...
 
     def on_test(self, loop: ContinualLoop, record: dict, period_done: bool) -> None: ...
 
@@ -65,16 +66,27 @@ class LoopSettings:
 
     @classmethod
     def from_config(cls, cfg) -> LoopSettings:
-        return cls(int(cfg.seed), int(cfg.protocol.iterations_per_task),
-                   int(cfg.protocol.eval_every), int(cfg.algo.batch_episodes),
-                   int(cfg.context.feature_episodes), int(cfg.eval.episodes),
-                   bool(cfg.eval.deterministic))
+        return cls(
+            int(cfg.seed),
+            int(cfg.protocol.iterations_per_task),
+            int(cfg.protocol.eval_every),
+            int(cfg.algo.batch_episodes),
+            int(cfg.context.feature_episodes),
+            int(cfg.eval.episodes),
+            bool(cfg.eval.deterministic),
+        )
 
 
 class ContinualLoop:
-    def __init__(self, setup: RunSetup, method: Method, state: RunState,
-                 settings: LoopSettings, callbacks: list[Callback],
-                 elapsed: Callable[[], float]):
+    def __init__(
+        self,
+        setup: RunSetup,
+        method: Method,
+        state: RunState,
+        settings: LoopSettings,
+        callbacks: list[Callback],
+        elapsed: Callable[[], float],
+    ):
         self.setup, self.method, self.state, self.s = setup, method, state, settings
         self.callbacks, self.elapsed = callbacks, elapsed
         self.test_expl: Exploration | None = None
@@ -106,16 +118,28 @@ class ContinualLoop:
         st, seq, method = self.state, self.setup.tasks, self.method
         expl = None
         if method.uses_features:
-            expl = explore(self.setup.family, seq.params[period:period + 1], seq.perm,
-                           self.s.feature_episodes, st.feat_rng)
+            expl = explore(
+                self.setup.family,
+                seq.params[period : period + 1],
+                seq.perm,
+                self.s.feature_episodes,
+                st.feat_rng,
+            )
             st.episodes["context_detection"] += self.s.feature_episodes
         k_before = method.num_contexts if period else 0
         st.context = method.start_period(period, expl, int(seq.labels[period]))
-        self._tell("on_period", {
-            "period": period, "context": st.context, "true_context": int(seq.labels[period]),
-            "new_context": method.num_contexts > k_before,
-            "feature": None if expl is None else expl.features[0],
-            "task_params": seq.params[period], **method.context_state()})
+        self._tell(
+            "on_period",
+            {
+                "period": period,
+                "context": st.context,
+                "true_context": int(seq.labels[period]),
+                "new_context": method.num_contexts > k_before,
+                "feature": None if expl is None else expl.features[0],
+                "task_params": seq.params[period],
+                **method.context_state(),
+            },
+        )
         self._drain_events(period * self.s.iterations_per_task)
 
     def _period(self) -> None:
@@ -123,9 +147,12 @@ class ContinualLoop:
         period = st.period
         if st.iteration == 0:
             self._start_period(period)
-        env = AugmentedBatch(self.setup.family,
-                             np.repeat(seq.params[period][None], self.s.batch_episodes, axis=0),
-                             seq.perm, st.rng)
+        env = AugmentedBatch(
+            self.setup.family,
+            np.repeat(seq.params[period][None], self.s.batch_episodes, axis=0),
+            seq.perm,
+            st.rng,
+        )
         while st.period == period:
             it = st.iteration
             ro = collect(env, lambda o: method.act(o, st.rng), self.setup.family.horizon)
@@ -137,26 +164,44 @@ class ContinualLoop:
             st.env_steps += ro.num_steps
             st.iteration = it + 1
             gi = period * ipt + it + 1
-            self._tell("on_iteration", {"global_iteration": gi, "period": period,
-                                        "iteration": it + 1, "context": st.context,
-                                        "train_return": train_return, **losses,
-                                        "wall_time_s": self.elapsed()})
+            self._tell(
+                "on_iteration",
+                {
+                    "global_iteration": gi,
+                    "period": period,
+                    "iteration": it + 1,
+                    "context": st.context,
+                    "train_return": train_return,
+                    **losses,
+                    "wall_time_s": self.elapsed(),
+                },
+            )
             self._drain_events(gi)
             if (it + 1) % self.s.eval_every == 0:
                 self._test(period, it + 1, gi)
             reason = next((r for r in (c.stop_reason() for c in self.callbacks) if r), None)
             if reason:
                 self._tell("on_stop")
-                raise Interrupted(f"interrupted by {reason} at global iteration {gi}; "
-                                  "checkpointed, resumable: run the same command with "
-                                  "resume=true")
+                raise Interrupted(
+                    f"interrupted by {reason} at global iteration {gi}; "
+                    "checkpointed, resumable: run the same command with "
+                    "resume=true"
+                )
 
     def _test(self, period: int, iteration: int, gi: int) -> None:
         st, seq, method = self.state, self.setup.tasks, self.method
         keys = method.select(self.test_expl, seq.labels)
         rng = streams.learning(self.s.seed, "tests", st.n_tests)
-        returns = evaluate(method, self.setup.family, seq.params, seq.perm, keys,
-                           self.s.eval_episodes, rng, self.s.deterministic)
+        returns = evaluate(
+            method,
+            self.setup.family,
+            seq.params,
+            seq.perm,
+            keys,
+            self.s.eval_episodes,
+            rng,
+            self.s.deterministic,
+        )
         st.n_tests += 1
         st.episodes["evaluation"] += seq.num_tasks * self.s.eval_episodes
         st.r_ave.append(float(returns.mean()))
@@ -164,11 +209,17 @@ class ContinualLoop:
         period_done = iteration == self.s.iterations_per_task
         if period_done:
             st.transfer[:, period] = returns
-        record = {"global_iteration": gi, "period": period, "iteration": iteration,
-                  "returns": returns, "policy_keys": keys, "R_ave": st.r_ave[-1],
-                  "R_bar_ave": r_bar_ave(st.r_ave),
-                  "forgetting": forgetting(st.transfer[:, :period]) if period else None,
-                  "wall_time_s": self.elapsed()}
+        record = {
+            "global_iteration": gi,
+            "period": period,
+            "iteration": iteration,
+            "returns": returns,
+            "policy_keys": keys,
+            "R_ave": st.r_ave[-1],
+            "R_bar_ave": r_bar_ave(st.r_ave),
+            "forgetting": forgetting(st.transfer[:, :period]) if period else None,
+            "wall_time_s": self.elapsed(),
+        }
         if period_done:  # the state (and a checkpoint of it) resumes at the next period
             st.period, st.iteration = period + 1, 0
         self._tell("on_test", record, period_done)
@@ -179,8 +230,15 @@ class ContinualLoop:
         if not len(seq.unseen_params) or episodes <= 0:
             return float("nan")
         keys = self.method.select(self.unseen_expl, seq.unseen_labels)
-        g = evaluate(self.method, self.setup.family, seq.unseen_params, seq.perm, keys,
-                     episodes, streams.learning(self.s.seed, "generalization"),
-                     self.s.deterministic)
+        g = evaluate(
+            self.method,
+            self.setup.family,
+            seq.unseen_params,
+            seq.perm,
+            keys,
+            episodes,
+            streams.learning(self.s.seed, "generalization"),
+            self.s.deterministic,
+        )
         self.state.episodes["evaluation"] += len(seq.unseen_params) * episodes
         return float(g.mean())

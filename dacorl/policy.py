@@ -40,8 +40,7 @@ class MultiHeadPolicy(nn.Module):
 
     def __getstate__(self):
         # numpy views must be rebuilt on the unpickled tensors, never pickled as copies
-        state = super().__getstate__() if hasattr(super(), "__getstate__") else dict(
-            self.__dict__)
+        state = super().__getstate__() if hasattr(super(), "__getstate__") else dict(self.__dict__)
         state = dict(state)
         state["_np_cache"] = None
         return state
@@ -63,15 +62,15 @@ class MultiHeadPolicy(nn.Module):
     def features(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.relu(self.trunk(obs))
 
-    def dist_params(self, obs: torch.Tensor, head: int,
-                    h: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def dist_params(
+        self, obs: torch.Tensor, head: int, h: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Gaussian mean (N, act) and log-std (act,) of head ``head``."""
         if h is None:
             h = self.features(obs)
         return self.heads[head](h), self.heads[head].log_std
 
-    def heads_forward(self, h: torch.Tensor, heads: list[int]) -> tuple[torch.Tensor,
-                                                                         torch.Tensor]:
+    def heads_forward(self, h: torch.Tensor, heads: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
         """Means (H, N, act) and log-stds (H, act) of several heads on trunk features h (N, d),
         as two batched matmuls instead of H separate forwards (the distillation's hot path)."""
         hs = [self.heads[k] for k in heads]
@@ -89,12 +88,22 @@ class MultiHeadPolicy(nn.Module):
     # ---- numpy path (acting) --------------------------------------------------------------
     def _weights(self):
         if self._np_cache is None:
+
             def arr(p):
                 return p.detach().numpy()
+
             self._np_cache = [
                 (arr(self.trunk.weight).T, arr(self.trunk.bias)),
-                [(arr(h.fc.weight).T, arr(h.fc.bias), arr(h.out.weight).T, arr(h.out.bias),
-                  arr(h.log_std)) for h in self.heads],
+                [
+                    (
+                        arr(h.fc.weight).T,
+                        arr(h.fc.bias),
+                        arr(h.out.weight).T,
+                        arr(h.out.bias),
+                        arr(h.log_std),
+                    )
+                    for h in self.heads
+                ],
             ]
         return self._np_cache
 
@@ -102,8 +111,13 @@ class MultiHeadPolicy(nn.Module):
         """Call after anything replaces parameter tensors (e.g. ``load_state_dict``)."""
         self._np_cache = None
 
-    def act_numpy(self, obs: np.ndarray, heads: int | np.ndarray, rng: np.random.Generator,
-                  deterministic: bool = False) -> np.ndarray:
+    def act_numpy(
+        self,
+        obs: np.ndarray,
+        heads: int | np.ndarray,
+        rng: np.random.Generator,
+        deterministic: bool = False,
+    ) -> np.ndarray:
         """Sample actions for observations (B, obs_dim); ``heads`` is one head or one per row."""
         (tw, tb), hs = self._weights()
         h = obs.astype(np.float32) @ tw + tb
@@ -116,8 +130,9 @@ class MultiHeadPolicy(nn.Module):
             # head (evaluation sorts its tasks so), still correct in any order
             heads = np.asarray(heads)
             cuts = [0, *(np.flatnonzero(heads[1:] != heads[:-1]) + 1), len(heads)]
-            groups = [(int(heads[a]), slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:],
-                                                                   strict=True)]
+            groups = [
+                (int(heads[a]), slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+            ]
             mean = np.empty((len(obs), self.act_dim), dtype=np.float32)
             std = np.empty((len(obs), self.act_dim), dtype=np.float32)
         for k, rows in groups:
@@ -134,15 +149,17 @@ class MultiHeadPolicy(nn.Module):
         return mean + std * rng.standard_normal(mean.shape)
 
 
-def gaussian_log_prob(mean: torch.Tensor, log_std: torch.Tensor,
-                      actions: torch.Tensor) -> torch.Tensor:
+def gaussian_log_prob(
+    mean: torch.Tensor, log_std: torch.Tensor, actions: torch.Tensor
+) -> torch.Tensor:
     """Log-density of a diagonal Gaussian, summed over action dimensions."""
     z = (actions - mean) * torch.exp(-log_std)
     return -0.5 * (z.pow(2) + LOG_2PI).sum(-1) - log_std.sum(-1)
 
 
-def gaussian_kl(mean_p: torch.Tensor, log_std_p: torch.Tensor, mean_q: torch.Tensor,
-                log_std_q: torch.Tensor) -> torch.Tensor:
+def gaussian_kl(
+    mean_p: torch.Tensor, log_std_p: torch.Tensor, mean_q: torch.Tensor, log_std_q: torch.Tensor
+) -> torch.Tensor:
     """KL(p || q) between diagonal Gaussians in closed form, summed over dimensions (N,)."""
     var_p = torch.exp(2 * log_std_p)
     var_q = torch.exp(2 * log_std_q)

@@ -61,32 +61,106 @@ HEAD_LAYOUTS: dict[str, str] = {
 GUARDS: dict[str, str] = {
     "distill": "KL of every head to its period-start snapshot, weight method.kd_lambda (Eq. 13)",
     "ewc": "EWC: lambda_ewc sum_k F_k (theta - theta*_k)^2; consolidates at each task "
-           "boundary (method.ewc_trigger=period) or detected shift (shift)",
+    "boundary (method.ewc_trigger=period) or detected shift (shift)",
 }
 
 _ENTRIES = (
-    MethodEntry("naive", "Naive", "#7f7f7f", "single", "single", (),
-                about="one network trained on every task in turn"),
-    MethodEntry("crlunsup_ewc", "CRLUnsup", "#9467bd", "reward_shift", "single", ("ewc",),
-                about="reward-shift detection + EWC (Lomonaco et al. 2020)"),
-    MethodEntry("cdkd", "CDKD", "#2ca02c", "kmeans", "fixed", ("distill",),
-                about="k-means contexts with K given, K heads, distillation (Zhang et al.)"),
-    MethodEntry("llirl", "LLIRL", "#1f77b4", "env_models", "networks", (),
-                about="environment-model mixture, a policy per cluster (Wang et al. 2021)"),
+    MethodEntry(
+        "naive",
+        "Naive",
+        "#7f7f7f",
+        "single",
+        "single",
+        (),
+        about="one network trained on every task in turn",
+    ),
+    MethodEntry(
+        "crlunsup_ewc",
+        "CRLUnsup",
+        "#9467bd",
+        "reward_shift",
+        "single",
+        ("ewc",),
+        about="reward-shift detection + EWC (Lomonaco et al. 2020)",
+    ),
+    MethodEntry(
+        "cdkd",
+        "CDKD",
+        "#2ca02c",
+        "kmeans",
+        "fixed",
+        ("distill",),
+        about="k-means contexts with K given, K heads, distillation (Zhang et al.)",
+    ),
+    MethodEntry(
+        "llirl",
+        "LLIRL",
+        "#1f77b4",
+        "env_models",
+        "networks",
+        (),
+        about="environment-model mixture, a policy per cluster (Wang et al. 2021)",
+    ),
     # tab10 colours, DaCoRL red and the Oracle black so the two stand out in every figure
-    MethodEntry("dacorl", "DaCoRL", "#d62728", "crp", "expandable", ("distill",),
-                about="CRP contexts, expandable heads, distillation (the paper)"),
-    MethodEntry("oracle", "DaCoRL (Oracle)", "#000000", "labels", "expandable", ("distill",),
-                about="DaCoRL told the true labels"),
+    MethodEntry(
+        "dacorl",
+        "DaCoRL",
+        "#d62728",
+        "crp",
+        "expandable",
+        ("distill",),
+        about="CRP contexts, expandable heads, distillation (the paper)",
+    ),
+    MethodEntry(
+        "oracle",
+        "DaCoRL (Oracle)",
+        "#000000",
+        "labels",
+        "expandable",
+        ("distill",),
+        about="DaCoRL told the true labels",
+    ),
     # ablations (docs/extending.md): a config each, no code
-    MethodEntry("dacorl_no_distill", "DaCoRL w/o distillation", "#ff9896", "crp",
-                "expandable", (), paper=False, about="DaCoRL with no forgetting guard"),
-    MethodEntry("dacorl_ewc", "DaCoRL + EWC", "#e377c2", "crp", "expandable", ("ewc",),
-                paper=False, about="DaCoRL with EWC in place of distillation"),
-    MethodEntry("cdkd_no_distill", "CDKD w/o distillation", "#98df8a", "kmeans", "fixed", (),
-                paper=False, about="CDKD with no forgetting guard"),
-    MethodEntry("llirl_distill", "LLIRL + distillation", "#aec7e8", "env_models", "networks",
-                ("distill",), paper=False, about="LLIRL with DaCoRL's distillation guard"),
+    MethodEntry(
+        "dacorl_no_distill",
+        "DaCoRL w/o distillation",
+        "#ff9896",
+        "crp",
+        "expandable",
+        (),
+        paper=False,
+        about="DaCoRL with no forgetting guard",
+    ),
+    MethodEntry(
+        "dacorl_ewc",
+        "DaCoRL + EWC",
+        "#e377c2",
+        "crp",
+        "expandable",
+        ("ewc",),
+        paper=False,
+        about="DaCoRL with EWC in place of distillation",
+    ),
+    MethodEntry(
+        "cdkd_no_distill",
+        "CDKD w/o distillation",
+        "#98df8a",
+        "kmeans",
+        "fixed",
+        (),
+        paper=False,
+        about="CDKD with no forgetting guard",
+    ),
+    MethodEntry(
+        "llirl_distill",
+        "LLIRL + distillation",
+        "#aec7e8",
+        "env_models",
+        "networks",
+        ("distill",),
+        paper=False,
+        about="LLIRL with DaCoRL's distillation guard",
+    ),
 )
 METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}
 #: the paper's six, in its row order
@@ -99,8 +173,10 @@ def register(entry: MethodEntry) -> None:
     """Add a method (e.g. from a plug-in or a test); its pieces must be known names."""
     if entry.name in METHODS and METHODS[entry.name] != entry:
         raise ValueError(f"method {entry.name!r} is already registered differently")
-    for key, table, value in (("context_model", CONTEXT_MODELS, entry.context_model),
-                              ("heads", HEAD_LAYOUTS, entry.heads)):
+    for key, table, value in (
+        ("context_model", CONTEXT_MODELS, entry.context_model),
+        ("heads", HEAD_LAYOUTS, entry.heads),
+    ):
         if value not in table:
             raise ValueError(f"{entry.name}: {key} must be one of {', '.join(table)}")
     unknown = [g for g in entry.guards if g not in GUARDS]
@@ -128,10 +204,15 @@ def composition_problem(method_cfg) -> str | None:
     if len(set(guards)) != len(guards):
         return f"method.guards must not repeat a guard (got {list(guards)})"
     entry = METHODS.get(name)
-    if entry is not None and (ctx, heads, guards) != (entry.context_model, entry.heads,
-                                                      entry.guards):
-        return (f"method.name={name} is {entry.context_model} x {entry.heads} x "
-                f"[{', '.join(entry.guards)}]; this config composes {ctx} x {heads} x "
-                f"[{', '.join(guards)}]: give it its own name (method.name=<new name>) so its "
-                "runs are not labelled as " + name)
+    if entry is not None and (ctx, heads, guards) != (
+        entry.context_model,
+        entry.heads,
+        entry.guards,
+    ):
+        return (
+            f"method.name={name} is {entry.context_model} x {entry.heads} x "
+            f"[{', '.join(entry.guards)}]; this config composes {ctx} x {heads} x "
+            f"[{', '.join(guards)}]: give it its own name (method.name=<new name>) so its "
+            "runs are not labelled as " + name
+        )
     return None

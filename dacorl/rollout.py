@@ -37,8 +37,9 @@ class Rollout:
         return g * self.mask
 
 
-def collect(env: AugmentedBatch, act: Callable[[np.ndarray], np.ndarray], horizon: int,
-            record: bool = True) -> Rollout:
+def collect(
+    env: AugmentedBatch, act: Callable[[np.ndarray], np.ndarray], horizon: int, record: bool = True
+) -> Rollout:
     """Run ``env.size`` episodes for at most ``horizon`` steps with the policy ``act``.
 
     ``act`` maps observations (B, obs_dim) to actions (B, act_dim). The loop stops as soon as

@@ -37,20 +37,26 @@ class RunState:
 
     @classmethod
     def fresh(cls, seed: int, num_tasks: int) -> RunState:
-        return cls(rng=streams.learning(seed, "rollouts"),
-                   feat_rng=streams.learning(seed, "detection"),
-                   transfer=np.full((num_tasks, num_tasks), np.nan))
+        return cls(
+            rng=streams.learning(seed, "rollouts"),
+            feat_rng=streams.learning(seed, "detection"),
+            transfer=np.full((num_tasks, num_tasks), np.nan),
+        )
 
     def global_iteration(self, iterations_per_task: int) -> int:
         return self.period * iterations_per_task + self.iteration
 
     def to_plain(self) -> dict:
-        return {"version": RUN_STATE_VERSION,
-                **{f.name: to_plain(getattr(self, f.name)) for f in fields(self)}}
+        return {
+            "version": RUN_STATE_VERSION,
+            **{f.name: to_plain(getattr(self, f.name)) for f in fields(self)},
+        }
 
     @classmethod
     def from_plain(cls, data: dict) -> RunState:
         if data.get("version") != RUN_STATE_VERSION:
-            raise ValueError(f"run state version {data.get('version')!r}, this platform "
-                             f"reads {RUN_STATE_VERSION}")
+            raise ValueError(
+                f"run state version {data.get('version')!r}, this platform "
+                f"reads {RUN_STATE_VERSION}"
+            )
         return cls(**{f.name: from_plain(data[f.name]) for f in fields(cls)})

@@ -37,9 +37,11 @@ class RunLock:
                 if time.monotonic() >= deadline:
                     holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
                     os.close(fd)
-                    raise RunDirInUse(f"{self.path.parent} is in use by another process (pid "
-                                      f"{holder}); wait for it to end, or choose another "
-                                      "hydra.run.dir") from None
+                    raise RunDirInUse(
+                        f"{self.path.parent} is in use by another process (pid "
+                        f"{holder}); wait for it to end, or choose another "
+                        "hydra.run.dir"
+                    ) from None
                 time.sleep(0.5)
         os.ftruncate(fd, 0)
         os.pwrite(fd, str(os.getpid()).encode(), 0)

@@ -47,10 +47,14 @@ PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
 # Measured single-core run times (docs/scaling.md "Cost of the full reproduction"), said
 # before a long run starts so nobody is surprised by a many-hour Ant run.
 EXPECTED_TIME = {
-    ("hopper", "paper"): "0.8-2.2 h", ("halfcheetah", "paper"): "about 1.5 h",
-    ("ant", "paper"): "3.3-5.1 h", ("hopper", "quick"): "about 35 min",
-    ("halfcheetah", "quick"): "about 33 min", ("ant", "quick"): "about 53 min",
-    ("navigation", "paper"): "17-19 min", ("navigation", "quick"): "about 2.5 min",
+    ("hopper", "paper"): "0.8-2.2 h",
+    ("halfcheetah", "paper"): "about 1.5 h",
+    ("ant", "paper"): "3.3-5.1 h",
+    ("hopper", "quick"): "about 35 min",
+    ("halfcheetah", "quick"): "about 33 min",
+    ("ant", "quick"): "about 53 min",
+    ("navigation", "paper"): "17-19 min",
+    ("navigation", "quick"): "about 2.5 min",
 }
 EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "try again": the run is resumable
 
@@ -80,11 +84,15 @@ def check_run_dir(out_dir: Path, cfg, resume: bool) -> dict | None:
         if resume:
             log.info("%s already holds a finished run; nothing to do", out_dir)
             return json.loads(finished.read_text())
-        raise RunDirInUse(f"{out_dir} already holds a finished run; choose another "
-                          "hydra.run.dir (or pass resume=true to skip it)")
+        raise RunDirInUse(
+            f"{out_dir} already holds a finished run; choose another "
+            "hydra.run.dir (or pass resume=true to skip it)"
+        )
     if not resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
-        raise RunDirInUse(f"{out_dir} holds an interrupted run; resume=true continues it "
-                          "(or choose another hydra.run.dir)")
+        raise RunDirInUse(
+            f"{out_dir} holds an interrupted run; resume=true continues it "
+            "(or choose another hydra.run.dir)"
+        )
     return None
 
 
@@ -95,29 +103,59 @@ def open_tracker(cfg, out_dir: Path, setup: RunSetup, st: RunState, resumed: boo
     tracker.metadata("config", {"yaml": OmegaConf.to_yaml(cfg)})
     tracker.metadata("versions", versions())
     tracker.metadata("git", git_info())
-    tracker.metadata("tasks", {"params": json.dumps(seq.params.tolist()),
-                               "labels": json.dumps(seq.labels.tolist()),
-                               "unseen_params": json.dumps(seq.unseen_params.tolist()),
-                               "unseen_labels": json.dumps(seq.unseen_labels.tolist())})
+    tracker.metadata(
+        "tasks",
+        {
+            "params": json.dumps(seq.params.tolist()),
+            "labels": json.dumps(seq.labels.tolist()),
+            "unseen_params": json.dumps(seq.unseen_params.tolist()),
+            "unseen_labels": json.dumps(seq.unseen_labels.tolist()),
+        },
+    )
     if resumed:
-        tracker.metadata("resume", {"part": str(st.part),
-                                    "global_iteration": str(st.global_iteration(ipt)),
-                                    "counts": json.dumps(tracker.counts)})
+        tracker.metadata(
+            "resume",
+            {
+                "part": str(st.part),
+                "global_iteration": str(st.global_iteration(ipt)),
+                "counts": json.dumps(tracker.counts),
+            },
+        )
     return tracker
 
 
 def log_start(cfg, setup: RunSetup, st: RunState, resumed: bool) -> None:
     p, fam, T = cfg.protocol, setup.family, setup.tasks.num_tasks
     if resumed:
-        log.info("protocol=%s: resuming from the checkpoint at period %d, iteration %d "
-                 "(part %d); the paper uses %s", p.name, st.period + 1, st.iteration, st.part,
-                 PAPER_PROTOCOL)
+        log.info(
+            "protocol=%s: resuming from the checkpoint at period %d, iteration %d "
+            "(part %d); the paper uses %s",
+            p.name,
+            st.period + 1,
+            st.iteration,
+            st.part,
+            PAPER_PROTOCOL,
+        )
     else:
-        log.info("protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
-                 p.name, p.iterations_per_task, p.eval_every, PAPER_PROTOCOL)
-    log.info("env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, "
-             "act %d", cfg.env.name, cfg.method.name, cfg.algo.name, cfg.head_init.name,
-             cfg.seed, cfg.tasks.seed, T, fam.obs_dim, fam.act_dim)
+        log.info(
+            "protocol=%s: %d iterations per task, a test every %d; the paper uses %s",
+            p.name,
+            p.iterations_per_task,
+            p.eval_every,
+            PAPER_PROTOCOL,
+        )
+    log.info(
+        "env=%s method=%s algo=%s head_init=%s seed=%d tasks.seed=%d: %d tasks, obs %d, act %d",
+        cfg.env.name,
+        cfg.method.name,
+        cfg.algo.name,
+        cfg.head_init.name,
+        cfg.seed,
+        cfg.tasks.seed,
+        T,
+        fam.obs_dim,
+        fam.act_dim,
+    )
     key = "navigation" if cfg.env.family == "navigation" else cfg.env.name
     expected = EXPECTED_TIME.get((key, p.name))
     if expected and T == 50:
@@ -180,9 +218,11 @@ def start_or_restore(cfg, out_dir: Path, setup: RunSetup, resume: bool):
 def _stopped_before_training(stop: SignalCallback) -> None:
     reason = stop.stop_reason()
     if reason:
-        raise Interrupted(f"interrupted by {reason} during start-up, before any training of "
-                          "this part; nothing is lost: run the same command (with "
-                          "resume=true if it had checkpointed before) to continue")
+        raise Interrupted(
+            f"interrupted by {reason} during start-up, before any training of "
+            "this part; nothing is lost: run the same command (with "
+            "resume=true if it had checkpointed before) to continue"
+        )
 
 
 def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
@@ -202,14 +242,19 @@ def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
     tracker = open_tracker(cfg, out_dir, setup, st, resumed=resumed)
     log_start(cfg, setup, st, resumed=resumed)
     ipt = cfg.protocol.iterations_per_task
-    progress = ProgressCallback(setup.tasks.num_tasks * ipt, st.global_iteration(ipt),
-                                bool(cfg.progress))
-    callbacks = [RecordCallback(tracker), CheckpointCallback(out_dir, tracker),
-                 FlushCallback(tracker), progress, stop]
+    progress = ProgressCallback(
+        setup.tasks.num_tasks * ipt, st.global_iteration(ipt), bool(cfg.progress)
+    )
+    callbacks = [
+        RecordCallback(tracker),
+        CheckpointCallback(out_dir, tracker),
+        FlushCallback(tracker),
+        progress,
+        stop,
+    ]
     failed = True
     try:
-        loop = ContinualLoop(setup, method, st, LoopSettings.from_config(cfg), callbacks,
-                             elapsed)
+        loop = ContinualLoop(setup, method, st, LoopSettings.from_config(cfg), callbacks, elapsed)
         loop.run()
         generalization = loop.generalization(int(cfg.eval.generalization_episodes))
         summary = build_summary(cfg, setup, method, st, generalization, elapsed())
@@ -230,14 +275,21 @@ def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
             log.warning("a record file could not be closed cleanly: %s", e)
     for name in (LATEST, PREVIOUS):  # the summary supersedes them; they cost disk
         (out_dir / name).unlink(missing_ok=True)
-    log.info("done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
-             summary["R_bar_ave"], summary["forgetting"], summary["num_contexts"],
-             summary["ari"], summary["wall_time_s"])
+    log.info(
+        "done: R_bar_ave %.3f, forgetting %.3f, K_T %d, ARI %.3f, %.1f s",
+        summary["R_bar_ave"],
+        summary["forgetting"],
+        summary["num_contexts"],
+        summary["ari"],
+        summary["wall_time_s"],
+    )
     return summary
 
 
 def _io_problem(e: OSError, global_iteration: int) -> str:
     where = f" ({e.filename})" if e.filename else ""
-    return (f"I/O error at global iteration {global_iteration}: {e.strerror or e}{where}; the "
-            "last good checkpoint is kept: fix the cause (e.g. free disk space) and run the "
-            "same command with resume=true")
+    return (
+        f"I/O error at global iteration {global_iteration}: {e.strerror or e}{where}; the "
+        "last good checkpoint is kept: fix the cause (e.g. free disk space) and run the "
+        "same command with resume=true"
+    )

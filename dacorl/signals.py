@@ -20,8 +20,9 @@ def _handle(signum, frame) -> None:
 def managed_here() -> bool:
     """Signals can be handled on the main thread only; under submitit, SIGTERM is part of its
     own requeue protocol (USR2 checkpoints and requeues; the job then resumes here)."""
-    return (threading.current_thread() is threading.main_thread()
-            and not os.environ.get("SUBMITIT_EXECUTOR"))
+    return threading.current_thread() is threading.main_thread() and not os.environ.get(
+        "SUBMITIT_EXECUTOR"
+    )
 
 
 def install() -> None:

@@ -15,26 +15,38 @@ from dacorl.provenance import git_info, versions
 from dacorl.run_state import RunState
 
 
-def build_summary(cfg, setup: RunSetup, method: Method, st: RunState, generalization: float,
-                  wall_time_s: float) -> dict:
+def build_summary(
+    cfg, setup: RunSetup, method: Method, st: RunState, generalization: float, wall_time_s: float
+) -> dict:
     seq = setup.tasks
     return {
-        "env": cfg.env.name, "method": cfg.method.name, "seed": int(cfg.seed),
-        "tasks_seed": int(cfg.tasks.seed), "protocol": cfg.protocol.name,
-        "algo": cfg.algo.name, "head_init": cfg.head_init.name,
-        "alpha": float(cfg.context.alpha), "sigma": float(cfg.context.sigma),
+        "env": cfg.env.name,
+        "method": cfg.method.name,
+        "seed": int(cfg.seed),
+        "tasks_seed": int(cfg.tasks.seed),
+        "protocol": cfg.protocol.name,
+        "algo": cfg.algo.name,
+        "head_init": cfg.head_init.name,
+        "alpha": float(cfg.context.alpha),
+        "sigma": float(cfg.context.sigma),
         "assumes": OmegaConf.to_container(cfg.method.assumes),
-        "R_bar_ave": r_bar_ave(st.r_ave), "R_ave": st.r_ave, "eval_iterations": st.eval_iters,
-        "transfer_matrix": st.transfer.tolist(), "forgetting": forgetting(st.transfer),
+        "R_bar_ave": r_bar_ave(st.r_ave),
+        "R_ave": st.r_ave,
+        "eval_iterations": st.eval_iters,
+        "transfer_matrix": st.transfer.tolist(),
+        "forgetting": forgetting(st.transfer),
         "initial_performance": float(np.mean(st.initial)),
         "generalization": generalization,
         "num_contexts": int(method.num_contexts),
         "context_assignments": [int(a) for a in method.assignments],
         "true_contexts": seq.labels.tolist(),
         "ari": adjusted_rand_index(seq.labels, method.assignments),
-        "episodes": st.episodes, "env_steps": int(st.env_steps),
+        "episodes": st.episodes,
+        "env_steps": int(st.env_steps),
         "iterations": seq.num_tasks * int(cfg.protocol.iterations_per_task),
-        "wall_time_s": wall_time_s, "resumed_parts": int(st.part),
-        "git": git_info(), "versions": versions(),
+        "wall_time_s": wall_time_s,
+        "resumed_parts": int(st.part),
+        "git": git_info(),
+        "versions": versions(),
         **method.summary_extra(),
     }

@@ -24,10 +24,9 @@ class TaskSequence:
         return len(self.params)
 
 
-
-
-def _sample_centres(family: TaskFamily, n: int, min_dist: float,
-                    rng: np.random.Generator) -> np.ndarray:
+def _sample_centres(
+    family: TaskFamily, n: int, min_dist: float, rng: np.random.Generator
+) -> np.ndarray:
     span = family.param_high - family.param_low
     for _ in range(10_000):
         u = rng.uniform(size=(n, family.param_dim))
@@ -35,25 +34,38 @@ def _sample_centres(family: TaskFamily, n: int, min_dist: float,
         centres = family.param_low + u * span
         if (d >= min_dist).all() and all(family.is_valid(c) for c in centres):
             return centres
-    raise ValueError(f"could not place {n} cluster centres {min_dist} apart in {family.name}; "
-                     "lower tasks.min_center_distance")
+    raise ValueError(
+        f"could not place {n} cluster centres {min_dist} apart in {family.name}; "
+        "lower tasks.min_center_distance"
+    )
 
 
-def _sample_around(family: TaskFamily, centre: np.ndarray, n: int, std: float,
-                   rng: np.random.Generator) -> np.ndarray:
+def _sample_around(
+    family: TaskFamily, centre: np.ndarray, n: int, std: float, rng: np.random.Generator
+) -> np.ndarray:
     span = family.param_high - family.param_low
     out = []
     while len(out) < n:
-        x = np.clip(centre + rng.normal(size=family.param_dim) * std * span,
-                    family.param_low, family.param_high)
+        x = np.clip(
+            centre + rng.normal(size=family.param_dim) * std * span,
+            family.param_low,
+            family.param_high,
+        )
         if family.is_valid(x):  # e.g. re-sample navigation tasks whose puddles cover the start
             out.append(x)
     return np.array(out)
 
 
-def build_task_sequence(family: TaskFamily, *, seed: int, num_tasks: int,
-                        cluster_sizes: list[int], num_unseen: int, cluster_std: float,
-                        min_center_distance: float) -> TaskSequence:
+def build_task_sequence(
+    family: TaskFamily,
+    *,
+    seed: int,
+    num_tasks: int,
+    cluster_sizes: list[int],
+    num_unseen: int,
+    cluster_std: float,
+    min_center_distance: float,
+) -> TaskSequence:
     """Sample clusters, their tasks, the training order, the unseen tasks and the permutation.
 
     The full sequence of ``sum(cluster_sizes)`` tasks is always drawn; a shorter run
@@ -76,17 +88,24 @@ def build_task_sequence(family: TaskFamily, *, seed: int, num_tasks: int,
 
     # Unseen tasks: the same clusters, in proportion to the cluster sizes.
     urng = streams.tasks(family.name, seed, "unseen")
-    unseen_labels = urng.choice(len(cluster_sizes), size=num_unseen,
-                                p=np.asarray(cluster_sizes) / total)
-    unseen = np.array([_sample_around(family, centres[k], 1, cluster_std, urng)[0]
-                       for k in unseen_labels]).reshape(num_unseen, family.param_dim)
+    unseen_labels = urng.choice(
+        len(cluster_sizes), size=num_unseen, p=np.asarray(cluster_sizes) / total
+    )
+    unseen = np.array(
+        [_sample_around(family, centres[k], 1, cluster_std, urng)[0] for k in unseen_labels]
+    ).reshape(num_unseen, family.param_dim)
     perm = streams.tasks(family.name, seed, "permutation").permutation(family.obs_dim)
     return TaskSequence(params, labels, unseen, unseen_labels, centres, perm)
 
 
 def sequence_from_config(family: TaskFamily, tasks) -> TaskSequence:
     """The task sequence a run's ``tasks`` config (``cfg.tasks``) names, for ``family``."""
-    return build_task_sequence(family, seed=tasks.seed, num_tasks=tasks.num_tasks,
-                               cluster_sizes=list(tasks.cluster_sizes),
-                               num_unseen=tasks.num_unseen, cluster_std=tasks.cluster_std,
-                               min_center_distance=tasks.min_center_distance)
+    return build_task_sequence(
+        family,
+        seed=tasks.seed,
+        num_tasks=tasks.num_tasks,
+        cluster_sizes=list(tasks.cluster_sizes),
+        num_unseen=tasks.num_unseen,
+        cluster_std=tasks.cluster_std,
+        min_center_distance=tasks.min_center_distance,
+    )

@@ -24,8 +24,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 TRAIN = ROOT / "launch" / "train.py"
-ARGS = ["protocol=smoke", "progress=false", "tasks.num_tasks=4",
-        "protocol.iterations_per_task=20", "protocol.eval_every=5"]
+ARGS = [
+    "protocol=smoke",
+    "progress=false",
+    "tasks.num_tasks=4",
+    "protocol.iterations_per_task=20",
+    "protocol.eval_every=5",
+]
 NOT_RESULTS = {"wall_time_s", "resumed_parts", "git", "versions"}
 CASES: list[tuple[str, str, Callable[[Path], str]]] = []
 
@@ -34,18 +39,28 @@ def case(name: str, expected: str):
     def add(fn):
         CASES.append((name, expected, fn))
         return fn
+
     return add
 
 
 def train(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}",
-                           *extra], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}", *extra],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def start(run_dir: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}",
-                             *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}", *extra],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def tests_done(run_dir: Path) -> int:
@@ -96,7 +111,8 @@ def one_line(p: subprocess.CompletedProcess) -> str:
     lines = p.stderr.strip().splitlines()
     tb = "Traceback" in p.stderr
     return f"exit {p.returncode}, {'a traceback' if tb else 'one line'}: " + (
-        lines[-1][:160] if lines else "(nothing)")
+        lines[-1][:160] if lines else "(nothing)"
+    )
 
 
 def same_as_reference(run_dir: Path, tmp: Path) -> str:
@@ -179,8 +195,9 @@ class _Planted:
 def planted(tmp: Path) -> str:
     d = killed_after(tmp / "run", 2)
     marker = tmp / "ran"
-    payload = pickle.dumps({"format": "dacorl-run-state", "version": 2,
-                            "state": _Planted(str(marker))}, protocol=2)
+    payload = pickle.dumps(
+        {"format": "dacorl-run-state", "version": 2, "state": _Planted(str(marker))}, protocol=2
+    )
     for name in ("checkpoint.pt", "checkpoint.prev.pt"):
         (d / name).write_bytes(hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
     r = train(d, "resume=true")
@@ -208,9 +225,21 @@ def refused_sweep(tmp: Path) -> str:
     sweep = tmp / "sweep"
     train(sweep / "0_navigation_type1_dacorl_seed0")
     before = (sweep / "0_navigation_type1_dacorl_seed0" / "summary.json").read_bytes()
-    r = subprocess.run([sys.executable, str(TRAIN), "-m", *ARGS, "seed=0,1", "eval.episodes=0",
-                        f"hydra.sweep.dir={sweep}"], cwd=ROOT, capture_output=True, text=True,
-                       timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(TRAIN),
+            "-m",
+            *ARGS,
+            "seed=0,1",
+            "eval.episodes=0",
+            f"hydra.sweep.dir={sweep}",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     f = sweep / "0_navigation_type1_dacorl_seed0" / "summary.json"
     kept = f.exists() and f.read_bytes() == before
     return f"exit {r.returncode}; finished run {'kept' if kept else 'LOST'}"
@@ -218,12 +247,18 @@ def refused_sweep(tmp: Path) -> str:
 
 def _mount_tmpfs(path: Path, size: str) -> bool:
     path.mkdir(parents=True, exist_ok=True)
-    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
-                          capture_output=True).returncode == 0
+    return (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True
+        ).returncode
+        == 0
+    )
 
 
-@case("full disk (tmpfs), then more space and resume",
-      "exit 75, one line; no *.tmp left; resume finishes identical")
+@case(
+    "full disk (tmpfs), then more space and resume",
+    "exit 75, one line; no *.tmp left; resume finishes identical",
+)
 def full_disk(tmp: Path) -> str:
     mnt = tmp / "tmpfs"
     if os.geteuid() != 0 or not _mount_tmpfs(mnt, "400k"):
@@ -234,8 +269,10 @@ def full_disk(tmp: Path) -> str:
         temps = sorted(p.name for p in d.glob("*.tmp"))
         subprocess.run(["mount", "-o", "remount,size=64m", str(mnt)], check=True)
         again = train(d, "tracking.rerun=false", "resume=true")
-        return (f"{one_line(r)}; temporaries {temps or 'none'}; resume exit {again.returncode};"
-                f" {same_as_reference(d, tmp)}")
+        return (
+            f"{one_line(r)}; temporaries {temps or 'none'}; resume exit {again.returncode};"
+            f" {same_as_reference(d, tmp)}"
+        )
     finally:
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
@@ -266,8 +303,7 @@ def main(argv: list[str]) -> int:
                 observed = fn(tmp)
             except Exception as e:  # noqa: BLE001 - a case that breaks is a failed case
                 observed = f"the case itself failed: {type(e).__name__}: {e}"
-            rows.append((name, expected, observed, verdict(expected, observed),
-                         time.time() - t0))
+            rows.append((name, expected, observed, verdict(expected, observed), time.time() - t0))
             shutil.rmtree(tmp, ignore_errors=True)
     print("| case | expected | observed | verdict | s |\n|---|---|---|---|---|")
     for r in rows:

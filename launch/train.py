@@ -1,6 +1,6 @@
 """Train one continual-learning run (or a sweep with -m).
 
-    python launch/train.py env=navigation_type2 method=dacorl protocol=quick seed=1
+python launch/train.py env=navigation_type2 method=dacorl protocol=quick seed=1
 """
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ from dacorl import signals
 
 # A single run: from here on SIGTERM/SIGINT end it with exit 75, start-up included. Not for a
 # sweep's launcher process, which must stay killable (its jobs install handlers in run()).
-if not any(a in ("-m", "--multirun") or a.startswith("hydra.mode=MULTIRUN")
-           for a in sys.argv[1:]):
+if not any(a in ("-m", "--multirun") or a.startswith("hydra.mode=MULTIRUN") for a in sys.argv[1:]):
     signals.install()
 
 import shutil  # noqa: E402
@@ -32,8 +31,13 @@ CONF = str(Path(__file__).resolve().parent.parent / "conf")
 #: what Hydra writes into a job's directory before the job runs
 HYDRA_WRITES = {".hydra", "train.log"}
 #: what a directory holds once a run started in it
-RUN_FILES = ("summary.json", "checkpoint.pt", "checkpoint.prev.pt", "run_identity.json",
-             "metrics.mcap")
+RUN_FILES = (
+    "summary.json",
+    "checkpoint.pt",
+    "checkpoint.prev.pt",
+    "run_identity.json",
+    "metrics.mcap",
+)
 
 
 def save_hydra_files(out_dir: Path, cfg: DictConfig) -> None:
@@ -46,8 +50,11 @@ def save_hydra_files(out_dir: Path, cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     d = out_dir / ".hydra"
     d.mkdir(parents=True, exist_ok=True)
-    for name, node in (("config.yaml", cfg), ("hydra.yaml", OmegaConf.create({"hydra": hc})),
-                       ("overrides.yaml", hc.overrides.task)):
+    for name, node in (
+        ("config.yaml", cfg),
+        ("hydra.yaml", OmegaConf.create({"hydra": hc})),
+        ("overrides.yaml", hc.overrides.task),
+    ):
         (d / name).write_text(OmegaConf.to_yaml(node))
 
 

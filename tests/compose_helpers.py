@@ -17,13 +17,33 @@ from dacorl.methods.guards import Distillation
 from dacorl.methods.layouts import SharedHeads
 
 
-def multihead(cfg, obs_dim: int, act_dim: int, contexts, *, expandable: bool, distill: bool,
-              rng: np.random.Generator) -> ComposedMethod:
+def multihead(
+    cfg,
+    obs_dim: int,
+    act_dim: int,
+    contexts,
+    *,
+    expandable: bool,
+    distill: bool,
+    rng: np.random.Generator,
+) -> ComposedMethod:
     ctx = FeatureContexts(contexts, labelled=isinstance(contexts, OracleContexts))
-    layout = SharedHeads(obs_dim, act_dim, cfg.algo,
-                         mode="expandable" if expandable else "single",
-                         head_init=cfg.head_init.name, rng=rng)
+    layout = SharedHeads(
+        obs_dim,
+        act_dim,
+        cfg.algo,
+        mode="expandable" if expandable else "single",
+        head_init=cfg.head_init.name,
+        rng=rng,
+    )
     m = cfg.method
-    guards = [Distillation(m.kd_lambda, states=m.distill_states,
-                           current_head=m.distill_current_head, rng=rng)] if distill else []
+    guards = (
+        [
+            Distillation(
+                m.kd_lambda, states=m.distill_states, current_head=m.distill_current_head, rng=rng
+            )
+        ]
+        if distill
+        else []
+    )
     return ComposedMethod(str(m.name), ctx, layout, guards, rng=rng)

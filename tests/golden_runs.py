@@ -26,11 +26,18 @@ METHODS = ("naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle")
 CASES: dict[str, tuple[str, ...]] = {
     **{f"navigation_type1-{m}": ("env=navigation_type1", f"method={m}") for m in METHODS},
     **{f"hopper-{m}": ("env=hopper", f"method={m}") for m in METHODS},
-    **{f"navigation_type1-dacorl-{h}": ("env=navigation_type1", "method=dacorl", f"head_init={h}")
-       for h in ("random", "random_head")},
+    **{
+        f"navigation_type1-dacorl-{h}": ("env=navigation_type1", "method=dacorl", f"head_init={h}")
+        for h in ("random", "random_head")
+    },
 }
-RESUMED = ("navigation_type1-dacorl", "navigation_type1-crlunsup_ewc", "navigation_type1-cdkd",
-           "navigation_type1-llirl", "hopper-dacorl")
+RESUMED = (
+    "navigation_type1-dacorl",
+    "navigation_type1-crlunsup_ewc",
+    "navigation_type1-cdkd",
+    "navigation_type1-llirl",
+    "hopper-dacorl",
+)
 
 
 def compose(overrides: tuple[str, ...]):
@@ -77,8 +84,9 @@ def run_killed_then_resumed(name: str) -> str:
         run_dir = Path(d) / "run"
         cmd = [sys.executable, str(train), *SMOKE, *CASES[name], f"hydra.run.dir={run_dir}"]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         deadline = time.time() + 300
         while proc.poll() is None and time.time() < deadline:
             try:
@@ -92,12 +100,14 @@ def run_killed_then_resumed(name: str) -> str:
             raise RuntimeError(f"{name}: the run ended before it could be killed")
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        subprocess.run([*cmd, "resume=true"], cwd=ROOT, env=env, check=True,
-                       capture_output=True, timeout=300)
+        subprocess.run(
+            [*cmd, "resume=true"], cwd=ROOT, env=env, check=True, capture_output=True, timeout=300
+        )
         summary = json.loads((run_dir / "summary.json").read_text())
         if summary.get("resumed_parts") != 1:
-            raise RuntimeError(f"{name}: the resumed run has resumed_parts "
-                               f"{summary.get('resumed_parts')}, not 1")
+            raise RuntimeError(
+                f"{name}: the resumed run has resumed_parts {summary.get('resumed_parts')}, not 1"
+            )
         return results_text(summary)
 
 

@@ -28,9 +28,16 @@ RUNS = FIXTURES / "runs"
 GOLDEN = FIXTURES / "golden" / "tables"
 KEEP = {"metrics.mcap", "summary.json"}
 SEEDS = "0,1"
-TINY = ["protocol=smoke", "tasks.num_tasks=3", "tasks.num_unseen=3",
-        "protocol.iterations_per_task=2", "protocol.eval_every=1", "eval.episodes=1",
-        "eval.generalization_episodes=1", "progress=false"]
+TINY = [
+    "protocol=smoke",
+    "tasks.num_tasks=3",
+    "tasks.num_unseen=3",
+    "protocol.iterations_per_task=2",
+    "protocol.eval_every=1",
+    "eval.episodes=1",
+    "eval.generalization_episodes=1",
+    "progress=false",
+]
 NAVIGATION = ("navigation_type1", "navigation_type2", "navigation_type3")
 MUJOCO = ("hopper", "halfcheetah", "ant")
 METHODS = PAPER_METHODS
@@ -53,8 +60,15 @@ def tiny_overrides() -> list[str]:
 
 
 def sweep(experiment: str, *overrides: str) -> None:
-    cmd = [sys.executable, "launch/train.py", "-m", f"+experiment={experiment}",
-           *tiny_overrides(), *overrides, f"hydra.sweep.dir={RUNS.relative_to(REPO)}/{experiment}"]
+    cmd = [
+        sys.executable,
+        "launch/train.py",
+        "-m",
+        f"+experiment={experiment}",
+        *tiny_overrides(),
+        *overrides,
+        f"hydra.sweep.dir={RUNS.relative_to(REPO)}/{experiment}",
+    ]
     print("+", " ".join(cmd[1:]), flush=True)
     subprocess.run(cmd, cwd=REPO, check=True, stdout=subprocess.DEVNULL)
 
@@ -89,8 +103,11 @@ def table3_alphas(experiment: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--mujoco", action="store_true", help="also run the MuJoCo envs")
-    ap.add_argument("--golden-only", action="store_true",
-                    help="keep the runs, only rewrite the golden tables from them")
+    ap.add_argument(
+        "--golden-only",
+        action="store_true",
+        help="keep the runs, only rewrite the golden tables from them",
+    )
     args = ap.parse_args()
     if args.golden_only:
         return write_golden()
@@ -121,8 +138,21 @@ def main() -> None:
 
 def write_golden() -> None:
     shutil.rmtree(GOLDEN, ignore_errors=True)
-    subprocess.run([sys.executable, "-m", "analysis", "tables", "--runs", str(RUNS),
-                    "--out", str(GOLDEN), "--no-cache"], cwd=REPO, check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "analysis",
+            "tables",
+            "--runs",
+            str(RUNS),
+            "--out",
+            str(GOLDEN),
+            "--no-cache",
+        ],
+        cwd=REPO,
+        check=True,
+    )
 
 
 if __name__ == "__main__":

@@ -14,13 +14,17 @@ TRAIN = ROOT / "launch" / "train.py"
 def train(*overrides: str, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run launch/train.py in a subprocess (as a user would) and return the completed process."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.run([sys.executable, str(TRAIN), *overrides], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, str(TRAIN), *overrides],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     if check and proc.returncode != 0:
         raise AssertionError(f"train.py {' '.join(overrides)} failed:\n{proc.stderr[-3000:]}")
     return proc
-
-
 
 
 def smoke_dirs(base: Path, runs: dict[str, list[str]]) -> dict[str, Path]:
@@ -29,10 +33,20 @@ def smoke_dirs(base: Path, runs: dict[str, list[str]]) -> dict[str, Path]:
     procs = {}
     for name, args in runs.items():
         out = base / name
-        cmd = [sys.executable, str(TRAIN), "protocol=smoke", f"hydra.run.dir={out}",
-               "progress=false", *args]
-        procs[name] = (out, subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
-                                             stderr=subprocess.STDOUT, text=True))
+        cmd = [
+            sys.executable,
+            str(TRAIN),
+            "protocol=smoke",
+            f"hydra.run.dir={out}",
+            "progress=false",
+            *args,
+        ]
+        procs[name] = (
+            out,
+            subprocess.Popen(
+                cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+            ),
+        )
     dirs = {}
     for name, (out, p) in procs.items():
         log, _ = p.communicate(timeout=300)

@@ -45,11 +45,21 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM_FLAGS = [
-    "--headless=new", "--no-sandbox", "--no-first-run", "--no-default-browser-check",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--disable-default-apps", "--disable-extensions", "--mute-audio", "--hide-scrollbars",
+    "--headless=new",
+    "--no-sandbox",
+    "--no-first-run",
+    "--no-default-browser-check",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--mute-audio",
+    "--hide-scrollbars",
     # software WebGL: no GPU on these machines
-    "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--ignore-gpu-blocklist",
 ]
 SETTLE_MAX_S = 60.0  # a recording that plays (its cursor moving) never settles: shoot anyway
 GRID = (4, 3)  # columns x rows of cells over the views, for the blank-panel check
@@ -75,8 +85,11 @@ def rrd_rows(data_or_path: bytes | Path) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a killed run's file has no footer
             try:
-                return sum(c.num_rows for c in RrdReader(path).stream()
-                           if not c.entity_path.startswith("/__properties"))
+                return sum(
+                    c.num_rows
+                    for c in RrdReader(path).stream()
+                    if not c.entity_path.startswith("/__properties")
+                )
             except ValueError:  # no recording in it (yet)
                 return 0
 
@@ -130,17 +143,22 @@ class Cdp:
             os.dup2(to_chrome_r, 3)
             os.dup2(from_chrome_w, 4)
 
-        self.proc = subprocess.Popen([chromium, *args, "--remote-debugging-pipe"],
-                                     stdout=subprocess.DEVNULL, stderr=stderr,
-                                     close_fds=False, preexec_fn=fds)
+        self.proc = subprocess.Popen(
+            [chromium, *args, "--remote-debugging-pipe"],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+            close_fds=False,
+            preexec_fn=fds,
+        )
         os.close(to_chrome_r)
         os.close(from_chrome_w)
         self._buf = b""
         self._id = 0
         self.session = None
         target = self.call("Target.createTarget", url="about:blank")["targetId"]
-        self.session = self.call("Target.attachToTarget", targetId=target,
-                                 flatten=True)["sessionId"]
+        self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)[
+            "sessionId"
+        ]
 
     def _recv(self, deadline: float) -> dict:
         while b"\0" not in self._buf:
@@ -169,8 +187,13 @@ class Cdp:
                 return reply.get("result", {})
 
     def evaluate(self, expr: str, timeout: float = 60.0):
-        r = self.call("Runtime.evaluate", timeout=timeout, expression=expr,
-                      returnByValue=True, awaitPromise=True)
+        r = self.call(
+            "Runtime.evaluate",
+            timeout=timeout,
+            expression=expr,
+            returnByValue=True,
+            awaitPromise=True,
+        )
         if "exceptionDetails" in r:
             raise RuntimeError(r["exceptionDetails"].get("text", "exception"))
         return r["result"].get("value")
@@ -205,8 +228,10 @@ def panel_cells(png: bytes, scale: float = 1.0) -> list[list[float]]:
     cols, rows = GRID
     ys = np.linspace(top, bottom, rows + 1).astype(int)
     xs = np.linspace(0, w, cols + 1).astype(int)
-    return [[float(coloured[ys[r]:ys[r + 1], xs[c]:xs[c + 1]].mean()) for c in range(cols)]
-            for r in range(rows)]
+    return [
+        [float(coloured[ys[r] : ys[r + 1], xs[c] : xs[c + 1]].mean()) for c in range(cols)]
+        for r in range(rows)
+    ]
 
 
 def _changed(a: bytes, b: bytes) -> float:
@@ -237,8 +262,16 @@ def _wait_for(fn, timeout: float, what: str, every: float = 0.2):
     raise TimeoutError(f"no {what} within {timeout:.0f} s")
 
 
-def shoot(rrd: Path, out: Path, *, width: int = 1920, height: int = 1200,
-          timeout: float = 240.0, settle: float = 3.0, verbose: bool = False) -> dict:
+def shoot(
+    rrd: Path,
+    out: Path,
+    *,
+    width: int = 1920,
+    height: int = 1200,
+    timeout: float = 240.0,
+    settle: float = 3.0,
+    verbose: bool = False,
+) -> dict:
     """Open ``rrd`` in the web viewer in headless Chromium, wait for it to load, write ``out``
     (PNG); returns the report (see the module docstring)."""
     chromium = find_chromium()
@@ -246,8 +279,14 @@ def shoot(rrd: Path, out: Path, *, width: int = 1920, height: int = 1200,
         raise RuntimeError("no chromium on PATH (Debian: apt-get install chromium)")
     rrd = Path(rrd).resolve()
     file_rows = rrd_rows(rrd)
-    report: dict = {"rrd": str(rrd), "rrd_bytes": rrd.stat().st_size, "file_rows": file_rows,
-                    "viewer_rows": 0, "loaded": False, "size": f"{width}x{height}"}
+    report: dict = {
+        "rrd": str(rrd),
+        "rrd_bytes": rrd.stat().st_size,
+        "file_rows": file_rows,
+        "viewer_rows": 0,
+        "loaded": False,
+        "size": f"{width}x{height}",
+    }
     with contextlib.ExitStack() as stack:
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
         files = _FileServer(rrd)
@@ -255,10 +294,21 @@ def shoot(rrd: Path, out: Path, *, width: int = 1920, height: int = 1200,
         stack.callback(files.shutdown)
         web_port, grpc_port = free_port(), free_port()
         viewer = subprocess.Popen(
-            [_rerun_cli(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
-             "--web-viewer-port", str(web_port), "--hide-welcome-screen"],
-            stdout=subprocess.DEVNULL, stderr=open(tmp / "rerun.log", "w"),
-            env={**os.environ, "RERUN_ANALYTICS": "off"})
+            [
+                _rerun_cli(),
+                "--serve-web",
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                str(grpc_port),
+                "--web-viewer-port",
+                str(web_port),
+                "--hide-welcome-screen",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=open(tmp / "rerun.log", "w"),
+            env={**os.environ, "RERUN_ANALYTICS": "off"},
+        )
         stack.callback(_stop, viewer)
         page_url = f"http://127.0.0.1:{web_port}/"
         _wait_for(lambda: _http_ok(page_url), 60, "web viewer on " + page_url, every=0.3)
@@ -267,11 +317,23 @@ def shoot(rrd: Path, out: Path, *, width: int = 1920, height: int = 1200,
         report["url"] = url
         err = open(tmp / "chromium.log", "w")
         stack.callback(err.close)
-        cdp = Cdp(chromium, [*CHROMIUM_FLAGS, f"--user-data-dir={tmp / 'profile'}",
-                             f"--window-size={width},{height}"], err)
+        cdp = Cdp(
+            chromium,
+            [
+                *CHROMIUM_FLAGS,
+                f"--user-data-dir={tmp / 'profile'}",
+                f"--window-size={width},{height}",
+            ],
+            err,
+        )
         stack.callback(cdp.close)
-        cdp.call("Emulation.setDeviceMetricsOverride", width=width, height=height,
-                 deviceScaleFactor=1, mobile=False)
+        cdp.call(
+            "Emulation.setDeviceMetricsOverride",
+            width=width,
+            height=height,
+            deviceScaleFactor=1,
+            mobile=False,
+        )
         t0 = time.monotonic()
         cdp.call("Page.navigate", url=url)
         deadline = t0 + timeout
@@ -281,17 +343,18 @@ def shoot(rrd: Path, out: Path, *, width: int = 1920, height: int = 1200,
                 break
             time.sleep(0.5)
         report["app_started_s"] = round(time.monotonic() - t0, 1)
-        probe = ("(() => { try { const b = window._handle.save_recording(); let s = '';"
-                 " for (let i = 0; i < b.length; i += 32768)"
-                 " s += String.fromCharCode.apply(null, b.subarray(i, i + 32768));"
-                 " return btoa(s); } catch (e) { return ''; } })()")
+        probe = (
+            "(() => { try { const b = window._handle.save_recording(); let s = '';"
+            " for (let i = 0; i < b.length; i += 32768)"
+            " s += String.fromCharCode.apply(null, b.subarray(i, i + 32768));"
+            " return btoa(s); } catch (e) { return ''; } })()"
+        )
         while time.monotonic() < deadline:
             data = base64.b64decode(cdp.evaluate(probe, timeout=120) or "")
             rows = rrd_rows(data) if len(data) > 16 else 0
             report["viewer_rows"] = rows
             if verbose:
-                print(f"  {time.monotonic() - t0:5.1f} s: {rows}/{file_rows} rows",
-                      file=sys.stderr)
+                print(f"  {time.monotonic() - t0:5.1f} s: {rows}/{file_rows} rows", file=sys.stderr)
             if rows >= file_rows:
                 report["loaded"] = True
                 break
@@ -352,21 +415,29 @@ def _target(arg: str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="tools/viewer_shot.py", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="tools/viewer_shot.py",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("target", help="a run directory (its run.rrd), or an .rrd file")
     ap.add_argument("-o", "--out", default=None, help="PNG to write (default: <rrd>.png)")
     ap.add_argument("--size", default="1920x1200", help="viewport WxH (default 1920x1200)")
     ap.add_argument("--timeout", type=float, default=240.0, help="seconds to wait for the load")
-    ap.add_argument("--settle", type=float, default=3.0,
-                    help="seconds between the frames compared to decide the picture settled")
+    ap.add_argument(
+        "--settle",
+        type=float,
+        default=3.0,
+        help="seconds between the frames compared to decide the picture settled",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="print the load progress")
     a = ap.parse_args(argv)
     rrd = _target(a.target)
     w, h = (int(v) for v in a.size.lower().split("x"))
     out = Path(a.out) if a.out else rrd.with_suffix(".png")
-    report = shoot(rrd, out, width=w, height=h, timeout=a.timeout, settle=a.settle,
-                   verbose=a.verbose)
+    report = shoot(
+        rrd, out, width=w, height=h, timeout=a.timeout, settle=a.settle, verbose=a.verbose
+    )
     print(json.dumps(report))
     return 0 if report["loaded"] else 1
 

@@ -115,10 +115,14 @@ def _estimate(cmp: Cmp, runs: _Runs) -> tuple[Estimate | None, str]:
     if cmp.kind == "ratio":
         return std_ratio(va, vb), "unpaired"
     shared = sorted(set(a) & set(b))
-    if cmp.family == "fig7" and len(shared) >= 2 and \
-            all(a[s][1] == b[s][1] and a[s][1] for s in shared):
-        return paired([a[s][0] for s in shared], [b[s][0] for s in shared], cmp.null), \
-            "paired by seed (same contexts)"
+    if (
+        cmp.family == "fig7"
+        and len(shared) >= 2
+        and all(a[s][1] == b[s][1] and a[s][1] for s in shared)
+    ):
+        return paired(
+            [a[s][0] for s in shared], [b[s][0] for s in shared], cmp.null
+        ), "paired by seed (same contexts)"
     how = "unpaired" if cmp.family != "fig7" else "unpaired (contexts differ by seed)"
     if cmp.family == "table3":
         how = "unpaired, per-seed means"
@@ -158,12 +162,18 @@ def _exact(cmp: Cmp, runs: _Runs, ctx: Context) -> dict:
         hi = min((s[1] for s in spans), default=math.nan)
         if len(spans) == len(by_seed) and lo <= hi:
             w = decades(lo, hi)
-            return {"decision": "holds", "effect": w,
-                    "text": f"one range on all {len(by_seed)} seeds, "
-                            + ("from alpha = 0" if math.isinf(w) else f"{w:.2f} decades")}
-        return {"decision": "contradicted", "effect": math.nan,
-                "text": f"no alpha gives it on every seed ({len(spans)} of {len(by_seed)} "
-                        "seeds reach it at all)"}
+            return {
+                "decision": "holds",
+                "effect": w,
+                "text": f"one range on all {len(by_seed)} seeds, "
+                + ("from alpha = 0" if math.isinf(w) else f"{w:.2f} decades"),
+            }
+        return {
+            "decision": "contradicted",
+            "effect": math.nan,
+            "text": f"no alpha gives it on every seed ({len(spans)} of {len(by_seed)} "
+            "seeds reach it at all)",
+        }
     a = runs.finished(cmp.env, cmp.a)
     if a.empty:
         return {"decision": "no runs", "effect": math.nan, "text": ""}
@@ -173,9 +183,11 @@ def _exact(cmp: Cmp, runs: _Runs, ctx: Context) -> dict:
             return {"decision": "no runs", "effect": math.nan, "text": ""}
         ok = bool((share <= TRIVIAL_SHARE).all())
         bad = bool((share > TRIVIAL_SHARE).all())
-        return {"decision": "holds" if ok else "contradicted" if bad else "mixed",
-                "effect": float(share.max()),
-                "text": f"detection / policy learning at most {100 * share.max():.2f}%"}
+        return {
+            "decision": "holds" if ok else "contradicted" if bad else "mixed",
+            "effect": float(share.max()),
+            "text": f"detection / policy learning at most {100 * share.max():.2f}%",
+        }
     b = runs.finished(cmp.env, cmp.b)
     if b.empty:
         return {"decision": "no runs", "effect": math.nan, "text": ""}
@@ -184,13 +196,17 @@ def _exact(cmp: Cmp, runs: _Runs, ctx: Context) -> dict:
         return {"decision": "no runs", "effect": math.nan, "text": ""}
     if cmp.rule == "equal":
         same = set(ta) == set(tb) and len(set(ta)) == 1
-        return {"decision": "holds" if same else "contradicted",
-                "effect": float(ta.mean() - tb.mean()),
-                "text": f"{ta.mean():,.0f} against {tb.mean():,.0f} episodes"}
+        return {
+            "decision": "holds" if same else "contradicted",
+            "effect": float(ta.mean() - tb.mean()),
+            "text": f"{ta.mean():,.0f} against {tb.mean():,.0f} episodes",
+        }
     more = ta.min() > tb.max()
-    return {"decision": "holds" if more else "contradicted" if ta.max() <= tb.min()
-            else "mixed", "effect": float(ta.mean() - tb.mean()),
-            "text": f"{ta.mean():,.0f} against {tb.mean():,.0f} episodes"}
+    return {
+        "decision": "holds" if more else "contradicted" if ta.max() <= tb.min() else "mixed",
+        "effect": float(ta.mean() - tb.mean()),
+        "text": f"{ta.mean():,.0f} against {tb.mean():,.0f} episodes",
+    }
 
 
 def _paper_effect(cmp: Cmp, pv: dict) -> float | None:
@@ -205,14 +221,19 @@ def _paper_effect(cmp: Cmp, pv: dict) -> float | None:
     if cmp.family == "fig7":
         return None  # Fig. 7 is a figure: no printed values
     if cmp.family == "table3":
+
         def group(g):
             ks = range(TRUE_K + 1, 9) if g == "5-8" else [int(g)]
             vals = [v[0] for k in ks if (v := mean_sd("table3", str(k), cmp.env))]
             return float(np.mean(vals)) if vals else None
+
         ga, gb = group(cmp.a.removeprefix("K_T ")), group(cmp.b.removeprefix("K_T "))
         return None if ga is None or gb is None else ga - gb
-    table = {"table1": "table1", "table2": "table2", "spread": "table1" if cmp.env in NAVIGATION
-             else "table2"}.get(cmp.family, cmp.family)
+    table = {
+        "table1": "table1",
+        "table2": "table2",
+        "spread": "table1" if cmp.env in NAVIGATION else "table2",
+    }.get(cmp.family, cmp.family)
     a, b = mean_sd(table, cmp.a, cmp.env), mean_sd(table, cmp.b, cmp.env)
     if a is None or b is None:
         return None
@@ -228,8 +249,11 @@ def _paper_agrees(cmp: Cmp, pe: float | None) -> str:
     if cmp.kind == "ratio":
         return "yes" if pe < 1 else "no"
     # a margin is the largest gap the paper calls by that word: its own value may sit on it
-    return "yes" if cmp.sign * (pe - cmp.null) > 0 or (cmp.margin and
-                                                       math.isclose(pe, cmp.null)) else "no"
+    return (
+        "yes"
+        if cmp.sign * (pe - cmp.null) > 0 or (cmp.margin and math.isclose(pe, cmp.null))
+        else "no"
+    )
 
 
 def _shape_protocol(ctx: Context) -> str | None:
@@ -269,10 +293,12 @@ def _verdict(decision: str, protocol_has_runs: bool) -> str:
         return decision
     if decision == "no runs":
         return "unresolved: no paper-protocol runs"
-    return {"n < 2": "unresolved: fewer than 2 runs a side",
-            "inconclusive": "unresolved: not significant after Holm",
-            "no spread": "unresolved: no spread to test", "mixed": "unresolved: runs differ"
-            }.get(decision, "unresolved")
+    return {
+        "n < 2": "unresolved: fewer than 2 runs a side",
+        "inconclusive": "unresolved: not significant after Holm",
+        "no spread": "unresolved: no spread to test",
+        "mixed": "unresolved: runs differ",
+    }.get(decision, "unresolved")
 
 
 SHAPE = {"holds": "same way", "contradicted": "other way", "no runs": "no runs"}

@@ -31,26 +31,42 @@ def build_ledger(ctx: Context, pv: dict) -> tuple[list[dict], list[dict]]:
     crow = []
     for i, (c, g, s) in enumerate(zip(cmps, got, shp, strict=True), start=1):
         pe = _paper_effect(c, pv)
-        row = {"id": f"c{i}", "statements": " ".join(cited[c]), "family": c.family,
-               "env": c.env, "kind": c.kind, "a": c.a, "b": c.b, "sign": c.sign,
-               "margin": c.margin, "claim": claim_text(c), "paper_effect": pe,
-               "paper_agrees": _paper_agrees(c, pe), "protocol": VERDICT_PROTOCOL}
+        row = {
+            "id": f"c{i}",
+            "statements": " ".join(cited[c]),
+            "family": c.family,
+            "env": c.env,
+            "kind": c.kind,
+            "a": c.a,
+            "b": c.b,
+            "sign": c.sign,
+            "margin": c.margin,
+            "claim": claim_text(c),
+            "paper_effect": pe,
+            "paper_agrees": _paper_agrees(c, pe),
+            "protocol": VERDICT_PROTOCOL,
+        }
         row.update(_fields(g, ""))
         row["verdict"] = _verdict(g["decision"], paper.any())
         row["shape_protocol"] = sp or ""
         row.update(_fields(s, "shape_") if s is not None else _fields(None, "shape_"))
-        row["shape"] = "" if s is None or c.kind == "alpha" else \
-            SHAPE.get(s["decision"], "unclear")
+        row["shape"] = "" if s is None or c.kind == "alpha" else SHAPE.get(s["decision"], "unclear")
         crow.append(row)
     by_id = {c: r for c, r in zip(cmps, crow, strict=True)}
     srow = []
     for st in sts:
         mine = [by_id[_canon(c)] for c in st.cmps]
-        srow.append({"sid": st.sid, "where": st.where, "quote": st.quote,
-                     "comparisons": " ".join(r["id"] for r in mine),
-                     "verdict": _statement_verdict([r["verdict"] for r in mine]),
-                     "shape": _statement_shape([r["shape"] for r in mine], sp),
-                     "paper_agrees": _paper_summary([r["paper_agrees"] for r in mine])})
+        srow.append(
+            {
+                "sid": st.sid,
+                "where": st.where,
+                "quote": st.quote,
+                "comparisons": " ".join(r["id"] for r in mine),
+                "verdict": _statement_verdict([r["verdict"] for r in mine]),
+                "shape": _statement_shape([r["shape"] for r in mine], sp),
+                "paper_agrees": _paper_summary([r["paper_agrees"] for r in mine]),
+            }
+        )
     return srow, crow
 
 
@@ -61,9 +77,11 @@ def claim_text(c: Cmp) -> str:
     if c.kind == "alpha":
         return f"one alpha range gives {c.a} on every seed"
     if c.kind == "count":
-        return {"share": f"{a}: detection ≤ {100 * TRIVIAL_SHARE:g}% of policy-learning "
-                         "episodes",
-                "equal": f"{a} = {b} (episodes)", "more": f"{a} > {b} (episodes)"}[c.rule]
+        return {
+            "share": f"{a}: detection ≤ {100 * TRIVIAL_SHARE:g}% of policy-learning episodes",
+            "equal": f"{a} = {b} (episodes)",
+            "more": f"{a} > {b} (episodes)",
+        }[c.rule]
     if c.kind == "ratio":
         return f"sd({a}) < sd({b})"
     op = ">" if c.sign > 0 else "<"
@@ -80,11 +98,19 @@ def _fields(g: dict | None, pre: str) -> dict:
         return out
     e = g.get("est")
     if e is not None:
-        out.update({pre + "n_a": e.n_a, pre + "n_b": e.n_b, pre + "effect": e.effect,
-                    pre + "lo": e.lo, pre + "hi": e.hi, pre + "p": e.p,
-                    pre + "p_holm": g.get("p_holm"),
-                    pre + "test": e.method if e.method != "-" else "",
-                    pre + "note": g.get("how", "")})
+        out.update(
+            {
+                pre + "n_a": e.n_a,
+                pre + "n_b": e.n_b,
+                pre + "effect": e.effect,
+                pre + "lo": e.lo,
+                pre + "hi": e.hi,
+                pre + "p": e.p,
+                pre + "p_holm": g.get("p_holm"),
+                pre + "test": e.method if e.method != "-" else "",
+                pre + "note": g.get("how", ""),
+            }
+        )
     elif "text" in g:
         out.update({pre + "effect": g["effect"], pre + "note": g["text"]})
     return out

@@ -20,8 +20,11 @@ FAMILIES = {
     "spread": ("across-seed std of R̄_ave (Tables I, II)", "R_bar_ave", "min"),
     "contexts": ("number of contexts K_T of DaCoRL's runs", "num_contexts", None),
     "table3": ("R̄_ave against K_T (Table III, Fig. 9)", "R_bar_ave", "max"),
-    "fig7": ("training return, first 100 iterations of each task (Fig. 7)",
-             "train_return_first100", "max"),
+    "fig7": (
+        "training return, first 100 iterations of each task (Fig. 7)",
+        "train_return_first100",
+        "max",
+    ),
     "table4": ("initial performance (Table IV)", "initial_performance", "max"),
     "table5": ("generalization to unseen tasks (Table V)", "generalization", "max"),
     "table6": ("forgetting F (Table VI, Figs. 4, 6)", "forgetting", "min"),
@@ -30,8 +33,14 @@ FAMILIES = {
 }
 K_GROUPS = ("1", "2", "3", "4", "5-8", "≥9")
 #: the K_T of the paper's runs (Section V-D; Fig. 3 and 5 captions)
-PAPER_K = {"navigation_type1": 5, "navigation_type2": 6, "navigation_type3": 4,
-           "hopper": 4, "halfcheetah": 4, "ant": 4}
+PAPER_K = {
+    "navigation_type1": 5,
+    "navigation_type2": 6,
+    "navigation_type3": 4,
+    "hopper": 4,
+    "halfcheetah": 4,
+    "ant": 4,
+}
 #: "trivial": context detection at most this share of the policy-learning episodes
 TRIVIAL_SHARE = 0.01
 DETECTING = ("cdkd", "llirl", "dacorl")
@@ -81,12 +90,15 @@ def margins(pv: dict) -> dict[str, float]:
     (navigation: DaCoRL against CDKD and against its Oracle on Type III; MuJoCo: DaCoRL
     against its Oracle, "largely coincident") or "relatively minor" (Table III: K_T 5-8
     against K_T 4)."""
+
     def m(t, row, env):
         v = pv.get(t, {}).get(row, {}).get(env)
         return None if v is None else float(v[0])
 
-    nav = [abs(m("table1", "dacorl", "navigation_type3") - m("table1", r, "navigation_type3"))
-           for r in ("cdkd", "oracle")]
+    nav = [
+        abs(m("table1", "dacorl", "navigation_type3") - m("table1", r, "navigation_type3"))
+        for r in ("cdkd", "oracle")
+    ]
     mj = [abs(m("table2", "dacorl", e) - m("table2", "oracle", e)) for e in MUJOCO]
     t3 = []
     for e in NAVIGATION:
@@ -94,5 +106,8 @@ def margins(pv: dict) -> dict[str, float]:
         hi = [v for v in hi if v is not None]
         if hi:
             t3.append(abs(float(np.mean(hi)) - m("table3", str(TRUE_K), e)))
-    return {"navigation": round(max(nav), 2), "mujoco": round(max(mj), 2),
-            "table3": round(max(t3), 2)}
+    return {
+        "navigation": round(max(nav), 2),
+        "mujoco": round(max(mj), 2),
+        "table3": round(max(t3), 2),
+    }

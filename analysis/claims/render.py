@@ -65,9 +65,12 @@ def header(ctx: Context, pv: dict) -> list[str]:
         "Every claim the paper makes about its navigation and MuJoCo results (Sections V-C to "
         "V-E, Appendix C), as a row: the paper's words, the comparisons they stand on, our "
         "estimate and a verdict. *Verdicts come only from runs at protocol `paper`*; "
-        + (f"runs at protocol `{sp}` give the *shape* (the same rule applied to them: same "
-           "way / other way / unclear), never a verdict." if sp else
-           "no runs of another protocol are present, so no shapes."),
+        + (
+            f"runs at protocol `{sp}` give the *shape* (the same rule applied to them: same "
+            "way / other way / unclear), never a verdict."
+            if sp
+            else "no runs of another protocol are present, so no shapes."
+        ),
         "",
         "- **difference** (first minus second, in the metric's units): Welch's t interval, "
         "unpaired, since a learning seed drives different random streams in different methods; "
@@ -76,8 +79,8 @@ def header(ctx: Context, pv: dict) -> list[str]:
         "Table III's pooled K_T 5-8 averaged per seed first. Superiority claims test a "
         "difference of 0; non-inferiority claims (≥ b - delta) a difference of delta, the "
         "largest gap the paper calls by the same word: "
-        f"\"comparable\" / \"on a par\" {d['navigation']:g} (navigation) and "
-        f"{d['mujoco']:g} (MuJoCo), \"relatively minor\" {d['table3']:g} (Table III).",
+        f'"comparable" / "on a par" {d["navigation"]:g} (navigation) and '
+        f'{d["mujoco"]:g} (MuJoCo), "relatively minor" {d["table3"]:g} (Table III).',
         "- **ratio** of across-seed stds: the F test of a ratio of 1. **K_T**: the t test of "
         "the paper's count; holds when every run ends with it or the interval of the mean lies "
         "within 0.5 of it. **alpha ranges**: context detection alone (no training: the same at "
@@ -92,41 +95,78 @@ def header(ctx: Context, pv: dict) -> list[str]:
     ]
 
 
-def to_markdown(srows: list[dict], crows: list[dict], ctx: Context, pv: dict,
-                summary: bool = False) -> str:
+def to_markdown(
+    srows: list[dict], crows: list[dict], ctx: Context, pv: dict, summary: bool = False
+) -> str:
     """The ledger: the statements, then every comparison by family (``summary``: the
     statements only, pointing to claims.md for the comparisons)."""
     sp = _shape_protocol(ctx)
     out = ["# The paper's claims, ledger", ""] + header(ctx, pv) + [""]
     counts = Counter(r["verdict"].split(" (")[0].split(":")[0] for r in srows)
-    out += ["## Statements", "",
-            "Verdicts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of "
-            f"{len(srows)} statements; {len(crows)} comparisons).", "",
-            "| id | where | the paper says | comparisons | verdict | its own table | shape |",
-            "|:--|:--|:--|:--|:--|:--|:--|"]
+    out += [
+        "## Statements",
+        "",
+        "Verdicts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of "
+        f"{len(srows)} statements; {len(crows)} comparisons).",
+        "",
+        "| id | where | the paper says | comparisons | verdict | its own table | shape |",
+        "|:--|:--|:--|:--|:--|:--|:--|",
+    ]
     for r in srows:
-        out.append(f"| {r['sid']} | {r['where']} | \"{r['quote']}\" | {_span(r['comparisons'])} "
-                   f"| {r['verdict']} | {r['paper_agrees'] or '-'} | {r['shape'] or '-'} |")
+        out.append(
+            f'| {r["sid"]} | {r["where"]} | "{r["quote"]}" | {_span(r["comparisons"])} '
+            f"| {r['verdict']} | {r['paper_agrees'] or '-'} | {r['shape'] or '-'} |"
+        )
     if summary:
-        return "\n".join(out + ["", "Every comparison (c1, c2, ...), with its estimate, interval, "
-                                "test and Holm-adjusted p: claims.md and claims.csv."]) + "\n"
+        return (
+            "\n".join(
+                out
+                + [
+                    "",
+                    "Every comparison (c1, c2, ...), with its estimate, interval, "
+                    "test and Holm-adjusted p: claims.md and claims.csv.",
+                ]
+            )
+            + "\n"
+        )
     for fam, (title, _, better) in FAMILIES.items():
         mine = [r for r in crows if r["family"] == fam]
         if not mine:
             continue
         way = {"max": " (higher is better)", "min": " (lower is better)"}.get(better, "")
-        out += ["", f"## {title}{way}", "",
-                f"| id | statements | env | claim | paper | n | ours (paper protocol) | test | "
-                f"Holm p | verdict | n ({sp or '-'}) | {sp or '-'} | shape |",
-                "|:--|:--|:--|:--|--:|:-:|:--|:--|--:|:--|:-:|:--|:--|"]
+        out += [
+            "",
+            f"## {title}{way}",
+            "",
+            f"| id | statements | env | claim | paper | n | ours (paper protocol) | test | "
+            f"Holm p | verdict | n ({sp or '-'}) | {sp or '-'} | shape |",
+            "|:--|:--|:--|:--|--:|:-:|:--|:--|--:|:--|:-:|:--|:--|",
+        ]
         for r in mine:
-            out.append(" | ".join([
-                f"| {r['id']}", r["statements"], ENV_LABELS.get(r["env"], r["env"]), r["claim"],
-                _paper_cell(r), _n(r, ""), _effect(r, ""),
-                (r["test"] or "") + (f", {r['note']}" if r["note"] and r["kind"] == "diff"
-                                     and r["test"] else ""),
-                _p(r["p_holm"]), r["verdict"], _n(r, "shape_"), _effect(r, "shape_"),
-                (r["shape"] or "-") + " |"]))
+            out.append(
+                " | ".join(
+                    [
+                        f"| {r['id']}",
+                        r["statements"],
+                        ENV_LABELS.get(r["env"], r["env"]),
+                        r["claim"],
+                        _paper_cell(r),
+                        _n(r, ""),
+                        _effect(r, ""),
+                        (r["test"] or "")
+                        + (
+                            f", {r['note']}"
+                            if r["note"] and r["kind"] == "diff" and r["test"]
+                            else ""
+                        ),
+                        _p(r["p_holm"]),
+                        r["verdict"],
+                        _n(r, "shape_"),
+                        _effect(r, "shape_"),
+                        (r["shape"] or "-") + " |",
+                    ]
+                )
+            )
     return "\n".join(out) + "\n"
 
 
@@ -143,11 +183,42 @@ def _span(ids: str) -> str:
     return ", ".join(parts)
 
 
-CSV_COLUMNS = ("id", "statements", "family", "env", "kind", "a", "b", "sign", "margin", "claim",
-               "paper_effect", "paper_agrees", "protocol", "n_a", "n_b", "effect", "lo", "hi",
-               "p", "p_holm", "test", "note", "verdict", "shape_protocol", "shape_n_a",
-               "shape_n_b", "shape_effect", "shape_lo", "shape_hi", "shape_p", "shape_p_holm",
-               "shape_test", "shape_note", "shape")
+CSV_COLUMNS = (
+    "id",
+    "statements",
+    "family",
+    "env",
+    "kind",
+    "a",
+    "b",
+    "sign",
+    "margin",
+    "claim",
+    "paper_effect",
+    "paper_agrees",
+    "protocol",
+    "n_a",
+    "n_b",
+    "effect",
+    "lo",
+    "hi",
+    "p",
+    "p_holm",
+    "test",
+    "note",
+    "verdict",
+    "shape_protocol",
+    "shape_n_a",
+    "shape_n_b",
+    "shape_effect",
+    "shape_lo",
+    "shape_hi",
+    "shape_p",
+    "shape_p_holm",
+    "shape_test",
+    "shape_note",
+    "shape",
+)
 STATEMENT_COLUMNS = ("sid", "where", "quote", "comparisons", "verdict", "paper_agrees", "shape")
 
 
@@ -177,37 +248,79 @@ def statements_csv(srows: list[dict]) -> str:
 
 
 def _tex(s: str) -> str:
-    for a, b in (("\\", "\\textbackslash{}"), ("&", "\\&"), ("%", "\\%"), ("_", "\\_"),
-                 ("#", "\\#"), ("≥", "$\\geq$"), ("≤", "$\\leq$"), ("R̄_ave", "$\\bar{R}_{ave}$"),
-                 ("K\\_T", "$K_T$"), ("…", "\\ldots{}"), ("<0.001", "$<$0.001")):
+    for a, b in (
+        ("\\", "\\textbackslash{}"),
+        ("&", "\\&"),
+        ("%", "\\%"),
+        ("_", "\\_"),
+        ("#", "\\#"),
+        ("≥", "$\\geq$"),
+        ("≤", "$\\leq$"),
+        ("R̄_ave", "$\\bar{R}_{ave}$"),
+        ("K\\_T", "$K_T$"),
+        ("…", "\\ldots{}"),
+        ("<0.001", "$<$0.001"),
+    ):
         s = s.replace(a, b)
     return s
 
 
 def to_latex(srows: list[dict], crows: list[dict], ctx: Context) -> str:
     sp = _shape_protocol(ctx)
-    lines = ["% The claims ledger, generated by `python -m analysis tables`.",
-             "% Needs \\usepackage{booktabs,longtable}.",
-             "\\begin{longtable}{p{0.04\\linewidth}p{0.13\\linewidth}p{0.42\\linewidth}"
-             "p{0.18\\linewidth}p{0.14\\linewidth}}",
-             "\\caption{The paper's claims about its results, with our verdicts (protocol "
-             "paper only) and the shape at protocol " + _tex(sp or "-") + ".}"
-             "\\label{tab:claims}\\\\",
-             "\\toprule", "id & where & the paper says & verdict & shape \\\\", "\\midrule",
-             "\\endhead"]
+    lines = [
+        "% The claims ledger, generated by `python -m analysis tables`.",
+        "% Needs \\usepackage{booktabs,longtable}.",
+        "\\begin{longtable}{p{0.04\\linewidth}p{0.13\\linewidth}p{0.42\\linewidth}"
+        "p{0.18\\linewidth}p{0.14\\linewidth}}",
+        "\\caption{The paper's claims about its results, with our verdicts (protocol "
+        "paper only) and the shape at protocol " + _tex(sp or "-") + ".}"
+        "\\label{tab:claims}\\\\",
+        "\\toprule",
+        "id & where & the paper says & verdict & shape \\\\",
+        "\\midrule",
+        "\\endhead",
+    ]
     for r in srows:
-        lines.append(" & ".join(_tex(x) for x in (r["sid"], r["where"], f"``{r['quote']}''",
-                                                    r["verdict"], r["shape"] or "-"))
-                     + " \\\\")
-    lines += ["\\bottomrule", "\\end{longtable}", "",
-              "\\begin{longtable}{lllllll}",
-              "\\caption{The comparisons behind the claims (difference: first minus second, "
-              "Welch or paired t; Holm within each family).}\\label{tab:claims:comparisons}\\\\",
-              "\\toprule", "id & env & claim & paper & ours [95\\% CI] & Holm $p$ & verdict "
-              "\\\\", "\\midrule", "\\endhead"]
+        lines.append(
+            " & ".join(
+                _tex(x)
+                for x in (
+                    r["sid"],
+                    r["where"],
+                    f"``{r['quote']}''",
+                    r["verdict"],
+                    r["shape"] or "-",
+                )
+            )
+            + " \\\\"
+        )
+    lines += [
+        "\\bottomrule",
+        "\\end{longtable}",
+        "",
+        "\\begin{longtable}{lllllll}",
+        "\\caption{The comparisons behind the claims (difference: first minus second, "
+        "Welch or paired t; Holm within each family).}\\label{tab:claims:comparisons}\\\\",
+        "\\toprule",
+        "id & env & claim & paper & ours [95\\% CI] & Holm $p$ & verdict \\\\",
+        "\\midrule",
+        "\\endhead",
+    ]
     for r in crows:
-        lines.append(" & ".join(_tex(x) for x in (
-            r["id"], ENV_LABELS.get(r["env"], r["env"]), r["claim"], _paper_cell(r),
-            _effect(r, ""), _p(r["p_holm"]), r["verdict"])) + " \\\\")
+        lines.append(
+            " & ".join(
+                _tex(x)
+                for x in (
+                    r["id"],
+                    ENV_LABELS.get(r["env"], r["env"]),
+                    r["claim"],
+                    _paper_cell(r),
+                    _effect(r, ""),
+                    _p(r["p_holm"]),
+                    r["verdict"],
+                )
+            )
+            + " \\\\"
+        )
     lines += ["\\bottomrule", "\\end{longtable}", ""]
     return "\n".join(lines)

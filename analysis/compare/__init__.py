@@ -33,16 +33,31 @@ from analysis.compare.recording import build
 from analysis.compare.runs import METRICS, Run, label_runs, load_run, run_dirs
 from analysis.compare.table import aggregate, band, final_table
 
-__all__ = ["METRICS", "Run", "aggregate", "band", "build", "compare_blueprint", "final_table",
-           "label_runs", "load_run", "main", "run_dirs"]
+__all__ = [
+    "METRICS",
+    "Run",
+    "aggregate",
+    "band",
+    "build",
+    "compare_blueprint",
+    "final_table",
+    "label_runs",
+    "load_run",
+    "main",
+    "run_dirs",
+]
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis compare", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m analysis compare",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("paths", nargs="+", help="run directories and/or sweep directories")
-    ap.add_argument("-o", "--out", default="compare.rrd", help="recording to write "
-                    "(default: compare.rrd)")
+    ap.add_argument(
+        "-o", "--out", default="compare.rrd", help="recording to write (default: compare.rrd)"
+    )
     ap.add_argument("--spawn", action="store_true", help="open it in the rerun viewer")
     ap.add_argument("--name", default=None, help="recording name (default: the paths)")
     a = ap.parse_args(argv)
@@ -52,13 +67,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no run with a record under {', '.join(a.paths)}", file=sys.stderr)
         return 2
     info = build(runs, Path(a.out), name=a.name or "compare: " + ", ".join(a.paths))
-    methods = "; ".join(f"{m}: seeds {', '.join(map(str, s))}"
-                        for m, s in info["methods"].items())
-    print(f"{info['out']}: {info['runs']} runs ({info['finished']} finished) of "
-          f"{len(info['methods'])} method(s): {methods}; {info['bytes']} bytes")
+    methods = "; ".join(f"{m}: seeds {', '.join(map(str, s))}" for m, s in info["methods"].items())
+    print(
+        f"{info['out']}: {info['runs']} runs ({info['finished']} finished) of "
+        f"{len(info['methods'])} method(s): {methods}; {info['bytes']} bytes"
+    )
     if info["duplicates"]:
-        print(f"{len(info['duplicates'])} run(s) repeat the method and seed of another and were "
-              f"left out: {', '.join(info['duplicates'])}")
+        print(
+            f"{len(info['duplicates'])} run(s) repeat the method and seed of another and were "
+            f"left out: {', '.join(info['duplicates'])}"
+        )
     if len(dirs) > len(runs):
         print(f"{len(dirs) - len(runs)} run(s) without a config record yet were skipped")
     if a.spawn:
@@ -68,8 +86,11 @@ def main(argv: list[str] | None = None) -> int:
         cli = rerun_cli()
         if cli is None or not _has_display():
             why = "no rerun executable found" if cli is None else "no display here"
-            print(f"--spawn: {why}; open {info['out']} with `rerun` (or `make viewer-shot "
-                  f"RUN={info['out']}`)", file=sys.stderr)
+            print(
+                f"--spawn: {why}; open {info['out']} with `rerun` (or `make viewer-shot "
+                f"RUN={info['out']}`)",
+                file=sys.stderr,
+            )
             return 1
         subprocess.Popen([cli, info["out"]], start_new_session=True)
     return 0

@@ -19,7 +19,7 @@ def _colour(method: str, i: int) -> tuple[int, int, int]:
     hexc = METHOD_COLORS.get(method)
     if hexc is None:
         return context_colour(i)
-    rgb = tuple(int(hexc.lstrip("#")[j:j + 2], 16) for j in (0, 2, 4))
+    rgb = tuple(int(hexc.lstrip("#")[j : j + 2], 16) for j in (0, 2, 4))
     return (68, 68, 68) if max(rgb) < 40 else rgb  # black is lost on the dark theme
 
 
@@ -74,29 +74,41 @@ def _log_metric(rec, label: str, rs: list[Run], m: str, col) -> list[str]:
     for r in rs:
         path = f"runs/{slug}/seed{r.seed}/{m}"
         ok = ~np.isnan(r.values[m])
-        rec.log(path, rr.SeriesLines(colors=[col], widths=1.0,
-                                     names=[f"{label} seed{r.seed}"]), static=True)
+        rec.log(
+            path,
+            rr.SeriesLines(colors=[col], widths=1.0, names=[f"{label} seed{r.seed}"]),
+            static=True,
+        )
         if ok.any():
-            rec.send_columns(path, indexes=_time(r.gi[ok]),
-                             columns=rr.Scalars.columns(scalars=r.values[m][ok]))
+            rec.send_columns(
+                path, indexes=_time(r.gi[ok]), columns=rr.Scalars.columns(scalars=r.values[m][ok])
+            )
         entities.append(path)
     gi, mean, lo, hi, n = aggregate(rs, m)
     if not gi.size:
         return entities
     path = f"mean/{m}/{slug}"
-    rec.log(path, rr.SeriesLines(colors=[col], widths=2.5,
-                                 names=[f"{label} (n={len(rs)}, {n_fin} finished)"]),
-            static=True)
+    rec.log(
+        path,
+        rr.SeriesLines(
+            colors=[col], widths=2.5, names=[f"{label} (n={len(rs)}, {n_fin} finished)"]
+        ),
+        static=True,
+    )
     rec.send_columns(path, indexes=_time(gi), columns=rr.Scalars.columns(scalars=mean))
     entities.append(path)
     ok = ~np.isnan(lo)
     for side, v in (("lo", lo), ("hi", hi)):
         bpath = f"band/{m}/{slug}/{side}"
-        rec.log(bpath, rr.SeriesLines(colors=[_light(col)], widths=1.0,
-                                      names=[f"{label} 95% CI"]), static=True)
+        rec.log(
+            bpath,
+            rr.SeriesLines(colors=[_light(col)], widths=1.0, names=[f"{label} 95% CI"]),
+            static=True,
+        )
         if ok.any():
-            rec.send_columns(bpath, indexes=_time(gi[ok]),
-                             columns=rr.Scalars.columns(scalars=v[ok]))
+            rec.send_columns(
+                bpath, indexes=_time(gi[ok]), columns=rr.Scalars.columns(scalars=v[ok])
+            )
         entities.append(bpath)
     return entities
 
@@ -125,8 +137,9 @@ def build(runs: list[Run], out: Path, *, name: str = "compare", compact: bool = 
     best, dropped, groups = _one_per_seed(runs)
     with_eps = [(lab, rs[0]) for lab, rs in groups.items() if rs[0].episodes]
     behaviour = [(lab, _slug(lab)) for lab, _ in with_eps]
-    rec = rr.RecordingStream("dacorl", batcher_config=rr.ChunkBatcherConfig(
-        flush_tick=3600.0, flush_num_bytes=8 << 20))
+    rec = rr.RecordingStream(
+        "dacorl", batcher_config=rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=8 << 20)
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     rec.save(out, default_blueprint=compare_blueprint(groups, behaviour))
     rec.send_recording_name(name)
@@ -134,15 +147,20 @@ def build(runs: list[Run], out: Path, *, name: str = "compare", compact: bool = 
     rec.set_log_time_enabled(False)
     rec.log("/", context_annotation(), static=True)
     entities = _log_series(rec, groups)
-    rec.log("table", rr.TextDocument(final_table(groups), media_type="text/markdown"),
-            static=True)
+    rec.log("table", rr.TextDocument(final_table(groups), media_type="text/markdown"), static=True)
     _log_behaviour(rec, with_eps, behaviour)
     rec.flush()
     rec.disconnect()
     compacted = compact_rrd(out)[0] if compact else False
     kept = list(best.values())
-    return {"out": str(out), "runs": len(kept), "finished": sum(r.finished for r in kept),
-            "duplicates": dropped,
-            "methods": {lab: [r.seed for r in rs] for lab, rs in groups.items()},
-            "entities": entities, "behaviour": [s for _, s in behaviour],
-            "compacted": compacted, "bytes": out.stat().st_size}
+    return {
+        "out": str(out),
+        "runs": len(kept),
+        "finished": sum(r.finished for r in kept),
+        "duplicates": dropped,
+        "methods": {lab: [r.seed for r in rs] for lab, rs in groups.items()},
+        "entities": entities,
+        "behaviour": [s for _, s in behaviour],
+        "compacted": compacted,
+        "bytes": out.stat().st_size,
+    }

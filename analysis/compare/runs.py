@@ -12,8 +12,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-METRICS = {"R_ave": "R_ave (test return)", "R_bar_ave": "R-bar_ave so far",
-           "forgetting": "Forgetting so far", "K": "K_t (contexts so far)"}
+METRICS = {
+    "R_ave": "R_ave (test return)",
+    "R_bar_ave": "R-bar_ave so far",
+    "forgetting": "Forgetting so far",
+    "K": "K_t (contexts so far)",
+}
 #: config keys that never tell two methods apart
 _IGNORED = ("seed", "tracking", "progress", "resume", "hydra")
 #: keys tried first to tell apart runs that share a method name
@@ -80,32 +84,50 @@ def load_run(path: Path) -> Run | None:
     values = {
         "R_ave": np.array([t["R_ave"] for t in tests], dtype=float),
         "R_bar_ave": np.array([t["R_bar_ave"] for t in tests], dtype=float),
-        "forgetting": np.array([math.nan if t.get("forgetting") is None else t["forgetting"]
-                                for t in tests], dtype=float),
+        "forgetting": np.array(
+            [math.nan if t.get("forgetting") is None else t["forgetting"] for t in tests],
+            dtype=float,
+        ),
         "K": np.array(k, dtype=float),
     }
     summary = (topics.get("/summary") or [None])[-1]
     started = [periods[p] for p in sorted(periods)]
     ari = math.nan
     if started and all(p.get("true_context") is not None for p in started):
-        ari = adjusted_rand_index([p["true_context"] for p in started],
-                                  [p["context"] for p in started])
+        ari = adjusted_rand_index(
+            [p["true_context"] for p in started], [p["context"] for p in started]
+        )
     eps = topics.get("/episodes") or []
-    return Run(path=path, config=cfg, method=str(cfg["method"]["name"]),
-               seed=int(cfg["seed"]), finished=summary is not None,
-               gi=np.array([t["global_iteration"] for t in tests], dtype=np.int64),
-               values=values, summary=summary, episodes=eps[-1] if eps else None,
-               extras={"ari": ari, "K": k[-1] if k else math.nan,
-                       "periods": len(started), "tests": len(tests),
-                       "num_tasks": int(_flat(cfg).get("tasks.num_tasks", 0) or 0)})
+    return Run(
+        path=path,
+        config=cfg,
+        method=str(cfg["method"]["name"]),
+        seed=int(cfg["seed"]),
+        finished=summary is not None,
+        gi=np.array([t["global_iteration"] for t in tests], dtype=np.int64),
+        values=values,
+        summary=summary,
+        episodes=eps[-1] if eps else None,
+        extras={
+            "ari": ari,
+            "K": k[-1] if k else math.nan,
+            "periods": len(started),
+            "tests": len(tests),
+            "num_tasks": int(_flat(cfg).get("tasks.num_tasks", 0) or 0),
+        },
+    )
 
 
 def label_runs(runs: list[Run]) -> None:
     """``run.label``: the method name, plus the config keys that tell apart groups of runs
     sharing it."""
+
     def identity(r: Run) -> dict:
-        return {k: v for k, v in _flat(r.config).items()
-                if not k.startswith(_IGNORED) and "dir" not in k}
+        return {
+            k: v
+            for k, v in _flat(r.config).items()
+            if not k.startswith(_IGNORED) and "dir" not in k
+        }
 
     by_method: dict[str, list[Run]] = {}
     for r in runs:
@@ -122,15 +144,17 @@ def label_runs(runs: list[Run]) -> None:
             if k not in shown:
                 shown.append(k)
         for r, d in zip(rs, ids, strict=True):
-            extra = ", ".join(f"{k.split('.')[0] if k.endswith('.name') else k}="
-                              f"{d.get(k)}" for k in shown)
+            extra = ", ".join(
+                f"{k.split('.')[0] if k.endswith('.name') else k}={d.get(k)}" for k in shown
+            )
             r.label = f"{method} ({extra})" if extra else method
 
 
 def _distinct(ids: list[dict], keys: list[str]) -> bool:
     """Whether ``keys`` tell apart every distinct config of ``ids``."""
-    return len({tuple(repr(d.get(k)) for k in keys) for d in ids}) == \
-        len({tuple(sorted((k, repr(v)) for k, v in d.items())) for d in ids})
+    return len({tuple(repr(d.get(k)) for k in keys) for d in ids}) == len(
+        {tuple(sorted((k, repr(v)) for k, v in d.items())) for d in ids}
+    )
 
 
 def _slug(s: str) -> str:

@@ -51,8 +51,7 @@ def _fmt(v, digits: int = 3) -> str:
 def _cell(values: list[float]) -> str:
     from analysis.stats import make_cell
 
-    c = make_cell(values, list(range(len(values))), [False] * len(values),
-                  [""] * len(values))
+    c = make_cell(values, list(range(len(values))), [False] * len(values), [""] * len(values))
     if not c.n:
         return "-"
     if c.n == 1:
@@ -97,24 +96,40 @@ def final_table(groups: dict[str, list[Run]]) -> str:
             return s.get(key, r.extras["ari"])
         return s.get(key, math.nan)
 
-    cols = [("R_bar_ave", "R-bar_ave"), ("R_ave", "final R_ave"), ("forgetting", "forgetting"),
-            ("num_contexts", "K_T"), ("ari", "ARI"), ("generalization", "generalization")]
+    cols = [
+        ("R_bar_ave", "R-bar_ave"),
+        ("R_ave", "final R_ave"),
+        ("forgetting", "forgetting"),
+        ("num_contexts", "K_T"),
+        ("ari", "ARI"),
+        ("generalization", "generalization"),
+    ]
     head = "| method | runs (finished) | " + " | ".join(c[1] for c in cols) + " |"
-    lines = ["### Final metrics: mean [95% CI] over seeds", "", head,
-             "|" + "---|" * (len(cols) + 2)]
+    lines = [
+        "### Final metrics: mean [95% CI] over seeds",
+        "",
+        head,
+        "|" + "---|" * (len(cols) + 2),
+    ]
     for label, rs in groups.items():
-        vals = [_cell([float(final(r, k)) for r in rs if final(r, k) is not None])
-                for k, _ in cols]
-        lines.append(f"| {label} | {len(rs)} ({sum(r.finished for r in rs)}) | "
-                     + " | ".join(vals) + " |")
-    lines += ["", "### Runs († no summary yet: up to its last flushed test)"
-              + (f" under `{root}`" if root is not None else ""), "",
-              "| method | seed | tests | " + " | ".join(c[1] for c in cols) + " | path |",
-              "|" + "---|" * (len(cols) + 4)]
+        vals = [_cell([float(final(r, k)) for r in rs if final(r, k) is not None]) for k, _ in cols]
+        lines.append(
+            f"| {label} | {len(rs)} ({sum(r.finished for r in rs)}) | " + " | ".join(vals) + " |"
+        )
+    lines += [
+        "",
+        "### Runs († no summary yet: up to its last flushed test)"
+        + (f" under `{root}`" if root is not None else ""),
+        "",
+        "| method | seed | tests | " + " | ".join(c[1] for c in cols) + " | path |",
+        "|" + "---|" * (len(cols) + 4),
+    ]
     for label, rs in groups.items():
         for r in sorted(rs, key=lambda r: r.seed):
             mark = "" if r.finished else " †"
-            lines.append(f"| {label} | {r.seed}{mark} | {r.extras['tests']} | "
-                         + " | ".join(_fmt(final(r, k)) for k, _ in cols)
-                         + f" | {where(r.path)} |")
+            lines.append(
+                f"| {label} | {r.seed}{mark} | {r.extras['tests']} | "
+                + " | ".join(_fmt(final(r, k)) for k, _ in cols)
+                + f" | {where(r.path)} |"
+            )
     return "\n".join(lines) + "\n"

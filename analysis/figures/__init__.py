@@ -39,8 +39,12 @@ def write_figures(ctx: Context, rs: RunSet, out: Path) -> list[Path]:
     paths += fig9(ctx, rs, out, captions)
     paths += fig10(ctx, out)
     paths += aggregate_figures(ctx, out, captions)
-    lines = ["# Figure captions", "", "What each figure drawn by `python -m analysis figures` "
-             "shows, as printed under it.", ""]
+    lines = [
+        "# Figure captions",
+        "",
+        "What each figure drawn by `python -m analysis figures` shows, as printed under it.",
+        "",
+    ]
     lines += [f"- **{name}**: {text}" for name, text in captions.items()]
     (out / "captions.md").write_text("\n".join(lines) + "\n")
     return paths + [out / "captions.md"]

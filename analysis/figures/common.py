@@ -14,14 +14,30 @@ from analysis.style import ENV_LABELS
 
 R_AVE = r"$\mathcal{R}_{ave}$"
 PANEL = "abcdefgh"
-NUMBER_WORDS = {1: "One", 2: "Two", 3: "Three", 4: "Four", 5: "Five", 6: "Six", 7: "Seven",
-                8: "Eight"}
+NUMBER_WORDS = {
+    1: "One",
+    2: "Two",
+    3: "Three",
+    4: "Four",
+    5: "Five",
+    6: "Six",
+    7: "Seven",
+    8: "Eight",
+}
 NO_RUNS = "no runs"
 BAND = "band: ±1 sample std (ddof 1) over runs, where a point has two or more"
 
-plt.rcParams.update({"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8,
-                     "figure.dpi": 100, "savefig.dpi": 150, "axes.grid": True,
-                     "grid.alpha": 0.3})
+plt.rcParams.update(
+    {
+        "font.size": 9,
+        "axes.titlesize": 9,
+        "legend.fontsize": 8,
+        "figure.dpi": 100,
+        "savefig.dpi": 150,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+    }
+)
 
 
 def _save(fig, out: Path, name: str) -> list[Path]:
@@ -87,17 +103,33 @@ def _counts(runs: pd.DataFrame, key: str, labels: dict) -> str:
     return ", ".join(out) or "no runs"
 
 
-def _band(ax, df: pd.DataFrame, x: str, y: str, label: str, color: str,
-          line: tuple[str, str] = ("-", "o")) -> None:
+def _band(
+    ax, df: pd.DataFrame, x: str, y: str, label: str, color: str, line: tuple[str, str] = ("-", "o")
+) -> None:
     """Mean over runs (one value per run and x) with a +-1 sample std band where there are
     two runs or more; a marker every few points so coinciding lines stay distinguishable."""
     g = df.groupby(x)[y]
     m, s, n = g.mean(), g.std(ddof=1), g.count()
     ls, marker = line
     every = max(1, len(m) // 8)
-    ax.plot(m.index, m.values, color=color, label=label, lw=1.3, ls=ls, marker=marker, ms=3.5,
-            markevery=(every // 2, every) if len(m) > 1 else None)
+    ax.plot(
+        m.index,
+        m.values,
+        color=color,
+        label=label,
+        lw=1.3,
+        ls=ls,
+        marker=marker,
+        ms=3.5,
+        markevery=(every // 2, every) if len(m) > 1 else None,
+    )
     ok = (n >= 2).to_numpy()
     if ok.any():
-        ax.fill_between(m.index, (m - s).where(ok).values, (m + s).where(ok).values,
-                        color=color, alpha=0.15, lw=0)
+        ax.fill_between(
+            m.index,
+            (m - s).where(ok).values,
+            (m + s).where(ok).values,
+            color=color,
+            alpha=0.15,
+            lw=0,
+        )

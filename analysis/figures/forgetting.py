@@ -13,8 +13,9 @@ from analysis.select import Context
 from analysis.style import ENV_LABELS, METHOD_COLORS, METHOD_LABELS
 
 
-def _forgetting_figure(ctx: Context, envs, name: str, out: Path,
-                       captions: dict | None = None) -> list[Path]:
+def _forgetting_figure(
+    ctx: Context, envs, name: str, out: Path, captions: dict | None = None
+) -> list[Path]:
     runs, protocol = ctx.main_runs(envs)
     methods = ("llirl", "dacorl")
     fig, ax = plt.subplots(figsize=(4.8, 3.0))
@@ -28,18 +29,33 @@ def _forgetting_figure(ctx: Context, envs, name: str, out: Path,
             pos = x[i] + (j - 0.5) * width
             if vals.empty:  # no bar of height 0: say there is nothing
                 ctx.need_main(env, m, protocol)
-                ax.text(pos, 0, NO_RUNS, rotation=90, ha="center", va="bottom", fontsize=6,
-                        color="0.4")
+                ax.text(
+                    pos, 0, NO_RUNS, rotation=90, ha="center", va="bottom", fontsize=6, color="0.4"
+                )
                 continue
             n = len(vals)
             # an error bar only where there is a spread to show (two runs or more)
-            ax.bar(pos, vals.mean(), width, yerr=vals.std(ddof=1) if n > 1 else None,
-                   color=METHOD_COLORS[m], capsize=3, alpha=0.85,
-                   hatch="//" if m == "llirl" else None, edgecolor="white")
+            ax.bar(
+                pos,
+                vals.mean(),
+                width,
+                yerr=vals.std(ddof=1) if n > 1 else None,
+                color=METHOD_COLORS[m],
+                capsize=3,
+                alpha=0.85,
+                hatch="//" if m == "llirl" else None,
+                edgecolor="white",
+            )
             sd = vals.std(ddof=1) if n > 1 else 0.0
             tip = vals.mean() + sd if vals.mean() >= 0 else vals.mean() - sd
-            ax.annotate(f"n={n}", (pos, tip), xytext=(0, 2 if vals.mean() >= 0 else -8),
-                        textcoords="offset points", ha="center", fontsize=6)
+            ax.annotate(
+                f"n={n}",
+                (pos, tip),
+                xytext=(0, 2 if vals.mean() >= 0 else -8),
+                textcoords="offset points",
+                ha="center",
+                fontsize=6,
+            )
             drawn = True
             notes.append(f"{METHOD_LABELS[m]} {ENV_LABELS[env]} n={n} ({_seeds(sub['seed'])})")
     if not drawn:
@@ -51,12 +67,26 @@ def _forgetting_figure(ctx: Context, envs, name: str, out: Path,
     # one legend entry per method, drawn or not (its bars may all read "no runs")
     from matplotlib.patches import Patch
 
-    ax.legend([Patch(facecolor=METHOD_COLORS[m], alpha=0.85, hatch="//" if m == "llirl"
-                     else None, edgecolor="white") for m in methods],
-              [METHOD_LABELS[m] for m in methods], frameon=False)
+    ax.legend(
+        [
+            Patch(
+                facecolor=METHOD_COLORS[m],
+                alpha=0.85,
+                hatch="//" if m == "llirl" else None,
+                edgecolor="white",
+            )
+            for m in methods
+        ],
+        [METHOD_LABELS[m] for m in methods],
+        frameon=False,
+    )
     fig.tight_layout()
-    _caption(fig, captions, name,
-             f"Average forgetting F, LLIRL and DaCoRL; protocol {protocol}; "
-             f"{_tasks(ctx, runs, envs)}; bar: mean over runs, error bar ±1 sample std (ddof 1) "
-             "where there are two runs or more. Runs: " + ("; ".join(notes) or "none") + ".")
+    _caption(
+        fig,
+        captions,
+        name,
+        f"Average forgetting F, LLIRL and DaCoRL; protocol {protocol}; "
+        f"{_tasks(ctx, runs, envs)}; bar: mean over runs, error bar ±1 sample std (ddof 1) "
+        "where there are two runs or more. Runs: " + ("; ".join(notes) or "none") + ".",
+    )
     return _save(fig, out, name)

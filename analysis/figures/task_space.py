@@ -41,12 +41,32 @@ def fig8(ctx: Context, out: Path) -> list[Path]:
         det = studies[seed].detect(alpha)
         for z in range(det.num_contexts):
             sel = det.assignments == z
-            ax.scatter(det.params[sel, 0], det.params[sel, 1], s=16, color=cmap(z % 10),
-                       marker="os^Dv<>p"[z % 8], alpha=0.85, lw=0)
-            ax.scatter(*det.centroid_params[z, :2], s=180, marker="*", color=cmap(z % 10),
-                       edgecolors="black", linewidths=0.8, zorder=3)
-        ax.text(0.02, 0.02, f"$\\alpha={alpha:.2g}$, seed {seed}", transform=ax.transAxes,
-                fontsize=7, color="0.3")
+            ax.scatter(
+                det.params[sel, 0],
+                det.params[sel, 1],
+                s=16,
+                color=cmap(z % 10),
+                marker="os^Dv<>p"[z % 8],
+                alpha=0.85,
+                lw=0,
+            )
+            ax.scatter(
+                *det.centroid_params[z, :2],
+                s=180,
+                marker="*",
+                color=cmap(z % 10),
+                edgecolors="black",
+                linewidths=0.8,
+                zorder=3,
+            )
+        ax.text(
+            0.02,
+            0.02,
+            f"$\\alpha={alpha:.2g}$, seed {seed}",
+            transform=ax.transAxes,
+            fontsize=7,
+            color="0.3",
+        )
     fig.tight_layout()
     return _save(fig, out, "fig8")
 
@@ -55,8 +75,11 @@ def fig10(ctx: Context, out: Path) -> list[Path]:
     from dacorl.build import build_setup
     from dacorl.envs.navigation import PUDDLE_RADII, split_params
 
-    titles = {1: "Type I: the goal changes", 2: "Type II: the puddles change",
-              3: "Type III: both the goal and the puddles change"}
+    titles = {
+        1: "Type I: the goal changes",
+        2: "Type II: the puddles change",
+        3: "Type III: both the goal and the puddles change",
+    }
     fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.9))
     for i, (ax, env) in enumerate(zip(axes, NAVIGATION, strict=True)):
         ax.set_title(f"({PANEL[i]}) {titles[i + 1]}")
@@ -75,14 +98,27 @@ def fig10(ctx: Context, out: Path) -> list[Path]:
         goals, centres = split_params(fam.nav_type, seq.params[:1])
         if centres is not None:
             for c, r in zip(centres[0], PUDDLE_RADII, strict=True):
-                ax.add_patch(Circle(tuple(c), r, facecolor="white", edgecolor="0.55", lw=0.8,
-                                    zorder=1))
+                ax.add_patch(
+                    Circle(tuple(c), r, facecolor="white", edgecolor="0.55", lw=0.8, zorder=1)
+                )
         ax.plot(*fam.start, "o", color="#2ca02c", ms=9, zorder=2)
-        ax.annotate(r"$\dot{S}$", fam.start, xytext=(6, 6), textcoords="offset points",
-                    color="#2ca02c", fontsize=12)
+        ax.annotate(
+            r"$\dot{S}$",
+            fam.start,
+            xytext=(6, 6),
+            textcoords="offset points",
+            color="#2ca02c",
+            fontsize=12,
+        )
         ax.plot(*goals[0], "*", color="#ffbf00", ms=14, zorder=2)
-        ax.annotate(r"$\dot{G}$", goals[0], xytext=(6, -14), textcoords="offset points",
-                    color="#ffbf00", fontsize=12)
+        ax.annotate(
+            r"$\dot{G}$",
+            goals[0],
+            xytext=(6, -14),
+            textcoords="offset points",
+            color="#ffbf00",
+            fontsize=12,
+        )
         ax.set_xticks([-0.5, 0, 0.5])
         ax.set_yticks([-0.5, 0, 0.5])
     fig.tight_layout()

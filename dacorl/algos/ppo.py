@@ -54,8 +54,13 @@ class LinearFeatureBaseline:
         self.ridge = ridge
         self.weights: np.ndarray | None = None
 
-    def fit(self, obs: np.ndarray, returns: np.ndarray, mask: np.ndarray,
-            features: np.ndarray | None = None) -> np.ndarray:
+    def fit(
+        self,
+        obs: np.ndarray,
+        returns: np.ndarray,
+        mask: np.ndarray,
+        features: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Ridge least squares ``(X^T X + ridge I) w = X^T G`` over the valid steps
         (``features``: ``baseline_features(obs)``, if the caller has them already)."""
         x = (baseline_features(obs) if features is None else features)[mask]
@@ -63,8 +68,9 @@ class LinearFeatureBaseline:
         xtx, xty = x.T @ x, x.T @ y
         if not (np.isfinite(xtx).all() and np.isfinite(xty).all()):
             # OpenBLAS's lstsq never returns on inf/NaN input (a hang, not an error)
-            raise FloatingPointError("PPO baseline: non-finite observations or returns (the "
-                                     "simulation diverged)")
+            raise FloatingPointError(
+                "PPO baseline: non-finite observations or returns (the simulation diverged)"
+            )
         ridge = self.ridge
         eye = np.eye(len(xtx))
         # Raise the ridge (as LLIRL does) if the normal equations are too ill-posed to solve.
@@ -88,8 +94,9 @@ class LinearFeatureBaseline:
         return (baseline_features(obs) if features is None else features) @ self.weights
 
 
-def gae(rewards: np.ndarray, values: np.ndarray, mask: np.ndarray, gamma: float,
-        lam: float) -> np.ndarray:
+def gae(
+    rewards: np.ndarray, values: np.ndarray, mask: np.ndarray, gamma: float, lam: float
+) -> np.ndarray:
     """Generalised advantages (H, B); the value after an episode's last step counts as 0."""
     values = values * mask
     next_values = np.zeros_like(values)
@@ -103,8 +110,9 @@ def gae(rewards: np.ndarray, values: np.ndarray, mask: np.ndarray, gamma: float,
     return adv * mask
 
 
-def clipped_surrogate(log_prob: torch.Tensor, old_log_prob: torch.Tensor, adv: torch.Tensor,
-                      clip: float) -> tuple[torch.Tensor, torch.Tensor]:
+def clipped_surrogate(
+    log_prob: torch.Tensor, old_log_prob: torch.Tensor, adv: torch.Tensor, clip: float
+) -> tuple[torch.Tensor, torch.Tensor]:
     """PPO's clipped surrogate loss (to minimise) and the log-ratio ``log rho``."""
     log_ratio = log_prob - old_log_prob
     ratio = torch.exp(log_ratio)
@@ -170,7 +178,8 @@ class PPO:
                 grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
             else:
                 grad_norm = torch.nn.utils.get_total_norm(
-                    [p.grad for p in params if p.grad is not None])
+                    [p.grad for p in params if p.grad is not None]
+                )
             self.opt.step()
 
         with torch.no_grad():  # the last epoch's statistics (its forward, before its step)
@@ -180,7 +189,13 @@ class PPO:
 
         log_std = self.policy.heads[head].log_std.detach()
         entropy = float(log_std.sum() + 0.5 * len(log_std) * (1.0 + math.log(2 * math.pi)))
-        return {"loss_rl": loss_rl.item(), "loss_total": loss.item(),
-                "approx_kl": approx_kl.item(), "clip_fraction": clip_fraction.item(),
-                "entropy": entropy, "grad_norm": grad_norm.item(),
-                "baseline_explained_variance": explained, **logs}
+        return {
+            "loss_rl": loss_rl.item(),
+            "loss_total": loss.item(),
+            "approx_kl": approx_kl.item(),
+            "clip_fraction": clip_fraction.item(),
+            "entropy": entropy,
+            "grad_norm": grad_norm.item(),
+            "baseline_explained_variance": explained,
+            **logs,
+        }

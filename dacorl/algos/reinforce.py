@@ -70,8 +70,11 @@ class Reinforce:
 
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(self.policy.parameters(),
-                                                   self.cfg.max_grad_norm)
+        grad_norm = torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.cfg.max_grad_norm)
         self.opt.step()
-        return {"loss_rl": loss_rl.item(), "loss_total": loss.item(),
-                "grad_norm": grad_norm.item(), **logs}
+        return {
+            "loss_rl": loss_rl.item(),
+            "loss_total": loss.item(),
+            "grad_norm": grad_norm.item(),
+            **logs,
+        }

@@ -87,5 +87,9 @@ class CRPContextDetector:
         return int(np.argmin(self._sq(x)))
 
     def state_dict(self) -> dict:
-        return {"alpha": self.alpha, "sigma": self.sigma, "mu": self.centroids.tolist(),
-                "m": list(self._m)}
+        return {
+            "alpha": self.alpha,
+            "sigma": self.sigma,
+            "mu": self.centroids.tolist(),
+            "m": list(self._m),
+        }

@@ -33,12 +33,22 @@ class Exploration:
     def task_rollout(self, i: int) -> Rollout:
         cols = slice(i * self.episodes, (i + 1) * self.episodes)
         r = self.rollout
-        return Rollout(r.obs[:, cols], r.actions[:, cols], r.rewards[:, cols], r.mask[:, cols],
-                       r.last_obs[cols])
+        return Rollout(
+            r.obs[:, cols],
+            r.actions[:, cols],
+            r.rewards[:, cols],
+            r.mask[:, cols],
+            r.last_obs[cols],
+        )
 
 
-def explore(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: int,
-            rng: np.random.Generator) -> Exploration:
+def explore(
+    family: TaskFamily,
+    params: np.ndarray,
+    perm: np.ndarray,
+    episodes: int,
+    rng: np.random.Generator,
+) -> Exploration:
     """Run ``episodes`` uniform-random episodes on each task in ``params`` (N, p), one batch."""
     params = np.atleast_2d(params)
     n = len(params)
@@ -53,6 +63,5 @@ def explore(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: 
     counts = ro.mask.sum(axis=0) + 1
     sums = sums.reshape(n, episodes, -1).sum(axis=1)
     counts = counts.reshape(n, episodes).sum(axis=1)
-    raw_index = np.argsort(perm)[:family.raw_obs_dim]  # inverts AugmentedBatch.augment
+    raw_index = np.argsort(perm)[: family.raw_obs_dim]  # inverts AugmentedBatch.augment
     return Exploration(sums / counts[:, None], ro, episodes, raw_index)
-

@@ -20,13 +20,18 @@ def detection_rng(seed: int) -> np.random.Generator:
     return streams.learning(seed, "detection")
 
 
-def run_features(family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: int,
-                 seed: int) -> np.ndarray:
+def run_features(
+    family: TaskFamily, params: np.ndarray, perm: np.ndarray, episodes: int, seed: int
+) -> np.ndarray:
     """(T, d) features of the tasks ``params`` as learning seed ``seed``'s run explores them:
     one task at a time, in order, on a fresh detection stream (same draws, same features)."""
     rng = detection_rng(seed)
-    return np.array([explore(family, params[i:i + 1], perm, episodes, rng).features[0]
-                     for i in range(len(params))])
+    return np.array(
+        [
+            explore(family, params[i : i + 1], perm, episodes, rng).features[0]
+            for i in range(len(params))
+        ]
+    )
 
 
 def detect(features: np.ndarray, alpha: float, sigma: float) -> CRPContextDetector:

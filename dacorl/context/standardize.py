@@ -42,8 +42,9 @@ def task_moments(expl: Exploration, i: int) -> tuple[float, np.ndarray, np.ndarr
     return float(len(obs)), mean, ((obs - mean) ** 2).sum(axis=0)
 
 
-def merge_moments(a: tuple[float, np.ndarray, np.ndarray] | None,
-                  b: tuple[float, np.ndarray, np.ndarray]) -> tuple[float, np.ndarray, np.ndarray]:
+def merge_moments(
+    a: tuple[float, np.ndarray, np.ndarray] | None, b: tuple[float, np.ndarray, np.ndarray]
+) -> tuple[float, np.ndarray, np.ndarray]:
     """(n, mean, M2) of two pooled sets of observations (Chan et al.'s parallel update)."""
     if a is None:
         return float(b[0]), np.array(b[1], dtype=np.float64), np.array(b[2], dtype=np.float64)
@@ -85,8 +86,10 @@ class StandardizedCRPDetector(CRPContextDetector):
 
     def assign(self, x: np.ndarray) -> int:
         if self.scale is None:
-            raise RuntimeError("StandardizedCRPDetector: observe() a task's exploration before "
-                               "assigning its feature")
+            raise RuntimeError(
+                "StandardizedCRPDetector: observe() a task's exploration before "
+                "assigning its feature"
+            )
         return super().assign(x)
 
     def _sq(self, x: np.ndarray) -> np.ndarray:
@@ -99,5 +102,6 @@ def make_detector(features: str, alpha: float, sigma: float) -> CRPContextDetect
         return CRPContextDetector(alpha=alpha, sigma=sigma)
     if features == "standardized":
         return StandardizedCRPDetector(alpha=alpha, sigma=sigma)
-    raise ValueError(f"context.features must be one of {', '.join(FEATURE_OPTIONS)} "
-                     f"(got {features!r})")
+    raise ValueError(
+        f"context.features must be one of {', '.join(FEATURE_OPTIONS)} (got {features!r})"
+    )

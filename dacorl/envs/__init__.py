@@ -9,8 +9,14 @@ from dacorl.envs.base import AugmentedBatch, BatchDynamics, TaskFamily
 from dacorl.envs.navigation import NavigationFamily
 from dacorl.registry import ENV_FAMILIES
 
-__all__ = ["AugmentedBatch", "BatchDynamics", "TaskFamily", "make_family", "register_family",
-           "register_gym_envs"]
+__all__ = [
+    "AugmentedBatch",
+    "BatchDynamics",
+    "TaskFamily",
+    "make_family",
+    "register_family",
+    "register_gym_envs",
+]
 
 
 def _navigation(env_cfg) -> TaskFamily:
@@ -38,8 +44,9 @@ def make_family(env_cfg) -> TaskFamily:
     """The task family an ``env`` config option describes."""
     builder = FAMILY_BUILDERS.get(env_cfg.family)
     if builder is None:
-        raise ValueError(f"env.family must be one of: {', '.join(ENV_FAMILIES)} "
-                         f"(got {env_cfg.family!r})")
+        raise ValueError(
+            f"env.family must be one of: {', '.join(ENV_FAMILIES)} (got {env_cfg.family!r})"
+        )
     return builder(env_cfg)
 
 
@@ -47,12 +54,21 @@ def register_gym_envs() -> None:
     import gymnasium as gym
 
     if "dacorl/Navigation-v0" not in gym.registry:
-        gym.register("dacorl/Navigation-v0", entry_point="dacorl.envs.navigation:NavigationEnv",
-                     max_episode_steps=100)
+        gym.register(
+            "dacorl/Navigation-v0",
+            entry_point="dacorl.envs.navigation:NavigationEnv",
+            max_episode_steps=100,
+        )
     # Single-task locomotion at a target velocity: gymnasium.make(id, target_velocity=v).
-    for env_id, name in (("dacorl/HopperVel-v0", "hopper"),
-                         ("dacorl/HalfCheetahVel-v0", "halfcheetah"),
-                         ("dacorl/AntVel-v0", "ant")):
+    for env_id, name in (
+        ("dacorl/HopperVel-v0", "hopper"),
+        ("dacorl/HalfCheetahVel-v0", "halfcheetah"),
+        ("dacorl/AntVel-v0", "ant"),
+    ):
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point="dacorl.envs.locomotion_gym:LocomotionEnv",
-                         kwargs={"env_name": name}, max_episode_steps=100)
+            gym.register(
+                env_id,
+                entry_point="dacorl.envs.locomotion_gym:LocomotionEnv",
+                kwargs={"env_name": name},
+                max_episode_steps=100,
+            )

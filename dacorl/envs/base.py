@@ -21,8 +21,9 @@ class BatchDynamics(ABC):
         """Start all B episodes; returns raw observations (B, raw_obs_dim)."""
 
     @abstractmethod
-    def step(self, actions: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                      np.ndarray]:
+    def step(
+        self, actions: np.ndarray, active: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance the episodes where ``active`` is true.
 
         Returns raw observations (B, raw_obs_dim), rewards (B,) and terminated flags (B,).
@@ -60,8 +61,9 @@ class TaskFamily(ABC):
 class AugmentedBatch:
     """Batched episodes whose observations are ``concat(raw_obs, params)[:, perm]`` (SPEC 1.1)."""
 
-    def __init__(self, family: TaskFamily, params: np.ndarray, perm: np.ndarray,
-                 rng: np.random.Generator):
+    def __init__(
+        self, family: TaskFamily, params: np.ndarray, perm: np.ndarray, rng: np.random.Generator
+    ):
         self.family = family
         self.params = np.asarray(params, dtype=np.float64)
         self.perm = perm

@@ -109,8 +109,9 @@ def load_model(name: str) -> mujoco.MjModel:
         return mujoco.MjModel.from_xml_path(os.path.join(ASSETS, SPECS[name].xml))
 
 
-def reset_draws(m: mujoco.MjModel, spec, size: int,
-                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def reset_draws(
+    m: mujoco.MjModel, spec, size: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """The initial (qpos, qvel) of ``size`` episodes, gymnasium's v5 reset noise: every
     simulator draws them here, so the same generator gives the same states in each."""
     noise = spec.reset_noise
@@ -128,8 +129,9 @@ class LocomotionDynamics(BatchDynamics):
     ``rng`` draws the reset noise; it is an attribute so the gymnasium env can reseed it.
     """
 
-    def __init__(self, name: str, model: mujoco.MjModel, params: np.ndarray,
-                 rng: np.random.Generator):
+    def __init__(
+        self, name: str, model: mujoco.MjModel, params: np.ndarray, rng: np.random.Generator
+    ):
         self._init_common(name, model, params, rng)
         b = self.size
         self.datas = [mujoco.MjData(model) for _ in range(b)]
@@ -145,8 +147,9 @@ class LocomotionDynamics(BatchDynamics):
         self.torso_xpos = np.zeros((b, 3))
         self.cfrc = np.zeros((b, model.nbody * 6))
 
-    def _init_common(self, name: str, model: mujoco.MjModel, params: np.ndarray,
-                     rng: np.random.Generator) -> None:
+    def _init_common(
+        self, name: str, model: mujoco.MjModel, params: np.ndarray, rng: np.random.Generator
+    ) -> None:
         self.name = name
         self.spec = SPECS[name]
         self.model = model
@@ -169,8 +172,7 @@ class LocomotionDynamics(BatchDynamics):
             return np.concatenate([self.qpos[:, 1:], np.clip(self.qvel, -10.0, 10.0)], axis=1)
         if self._cheetah:
             return np.concatenate([self.qpos[:, 1:], self.qvel, self.torso_xpos], axis=1)
-        return np.concatenate([self.qpos[:, 2:], self.qvel, np.clip(self.cfrc, -1.0, 1.0)],
-                              axis=1)
+        return np.concatenate([self.qpos[:, 2:], self.qvel, np.clip(self.cfrc, -1.0, 1.0)], axis=1)
 
     def reward(self, v_x: np.ndarray) -> np.ndarray:
         s = self.spec
@@ -179,9 +181,11 @@ class LocomotionDynamics(BatchDynamics):
     def terminated(self) -> np.ndarray:
         if self.name == "hopper":
             state = np.concatenate([self.qpos[:, 2:], self.qvel], axis=1)
-            healthy = ((np.abs(state) < HOPPER_HEALTHY_STATE).all(axis=1)
-                       & (self.qpos[:, 1] > HOPPER_MIN_Z)
-                       & (np.abs(self.qpos[:, 2]) < HOPPER_MAX_ANGLE))
+            healthy = (
+                (np.abs(state) < HOPPER_HEALTHY_STATE).all(axis=1)
+                & (self.qpos[:, 1] > HOPPER_MIN_Z)
+                & (np.abs(self.qpos[:, 2]) < HOPPER_MAX_ANGLE)
+            )
             return ~healthy
         if self._ant:
             z = self.qpos[:, 2]
@@ -212,8 +216,9 @@ class LocomotionDynamics(BatchDynamics):
         self.x = self._forward_position()
         return self.observe()
 
-    def step(self, actions: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                      np.ndarray]:
+    def step(
+        self, actions: np.ndarray, active: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m, fs = self.model, self.spec.frame_skip
         a = np.clip(actions, -1.0, 1.0)
         for i in np.flatnonzero(active):  # finished episodes are not simulated
@@ -259,8 +264,13 @@ class LocomotionFamily(TaskFamily):
 def __getattr__(name: str):
     # the gymnasium env and the renderer live in dacorl.envs.locomotion_gym, imported only
     # when asked for: no training path loads them
-    if name in ("LocomotionEnv", "choose_headless_gl", "record_episode", "DEFAULT_CAMERAS",
-                "RENDER_MODES"):
+    if name in (
+        "LocomotionEnv",
+        "choose_headless_gl",
+        "record_episode",
+        "DEFAULT_CAMERAS",
+        "RENDER_MODES",
+    ):
         from dacorl.envs import locomotion_gym
 
         return getattr(locomotion_gym, name)

@@ -31,8 +31,9 @@ BATCHED = ("hopper", "halfcheetah")
 class BatchLocomotionDynamics(LocomotionDynamics):
     """B episodes of Hopper or HalfCheetah stepped in one ``mujoco.batch`` call."""
 
-    def __init__(self, name: str, model: mujoco.MjModel, params: np.ndarray,
-                 rng: np.random.Generator):
+    def __init__(
+        self, name: str, model: mujoco.MjModel, params: np.ndarray, rng: np.random.Generator
+    ):
         if name not in BATCHED:
             raise ValueError(f"the batch API serves {', '.join(BATCHED)} (got {name!r})")
         self._init_common(name, model, params, rng)
@@ -58,8 +59,9 @@ class BatchLocomotionDynamics(LocomotionDynamics):
         self.x = self._forward_position()
         return self.observe()
 
-    def step(self, actions: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                      np.ndarray]:
+    def step(
+        self, actions: np.ndarray, active: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # every row's ctrl is written; finished episodes are not stepped again before a reset
         np.clip(actions, -1.0, 1.0, out=self._ctrl_rows)
         self.batch.step(np.asarray(active, dtype=bool), nstep=self.spec.frame_skip)

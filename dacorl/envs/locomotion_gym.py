@@ -37,8 +37,9 @@ def choose_headless_gl() -> str | None:
     X server; ``MUJOCO_GL=osmesa`` is the alternative (docs/mujoco.md). Set before the first
     OpenGL context (and before PyOpenGL is imported) of the process.
     """
-    if "MUJOCO_GL" not in os.environ and not (os.environ.get("DISPLAY")
-                                               or os.environ.get("WAYLAND_DISPLAY")):
+    if "MUJOCO_GL" not in os.environ and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
         os.environ["MUJOCO_GL"] = "egl"
     return os.environ.get("MUJOCO_GL")
 
@@ -59,38 +60,57 @@ class LocomotionEnv(MujocoEnv):
 
     metadata = {"render_modes": RENDER_MODES}  # an instance adds render_fps = round(1 / dt)
 
-    def __init__(self, env_name: str = "hopper", target_velocity: float = 0.0,
-                 render_mode: str | None = None, width: int = DEFAULT_SIZE,
-                 height: int = DEFAULT_SIZE, camera_id: int | None = None,
-                 camera_name: str | None = None,
-                 default_camera_config: dict | None = None, max_geom: int = 1000,
-                 visual_options: dict[int, bool] | None = None):
+    def __init__(
+        self,
+        env_name: str = "hopper",
+        target_velocity: float = 0.0,
+        render_mode: str | None = None,
+        width: int = DEFAULT_SIZE,
+        height: int = DEFAULT_SIZE,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+        default_camera_config: dict | None = None,
+        max_geom: int = 1000,
+        visual_options: dict[int, bool] | None = None,
+    ):
         self.family = LocomotionFamily(env_name)
         v_max = self.family.spec.v_max
         if not 0.0 <= target_velocity <= v_max:
-            raise ValueError(f"target_velocity for {env_name} must be in [0, {v_max}] "
-                             f"(got {target_velocity})")
+            raise ValueError(
+                f"target_velocity for {env_name} must be in [0, {v_max}] (got {target_velocity})"
+            )
         if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode must be one of: {', '.join(RENDER_MODES)} "
-                             f"(got {render_mode!r})")
+            raise ValueError(
+                f"render_mode must be one of: {', '.join(RENDER_MODES)} (got {render_mode!r})"
+            )
         if render_mode is not None and render_mode != "human":
             choose_headless_gl()
         self.target_velocity = float(target_velocity)
-        self._dyn = LocomotionDynamics(env_name, self.family.model,
-                                       np.array([[self.target_velocity]]),
-                                       np.random.default_rng())
+        self._dyn = LocomotionDynamics(
+            env_name, self.family.model, np.array([[self.target_velocity]]), np.random.default_rng()
+        )
         d = self.family.raw_obs_dim
         if default_camera_config is None:
             default_camera_config = DEFAULT_CAMERAS[env_name]
         # MujocoEnv's set-up (model and data from _initialize_simulation, frame_skip, renderer)
         MujocoEnv.__init__(
-            self, os.path.join(ASSETS, self.family.spec.xml), self.family.spec.frame_skip,
-            gym.spaces.Box(-np.inf, np.inf, (d,), np.float64), render_mode=render_mode,
-            width=width, height=height, camera_id=camera_id, camera_name=camera_name,
-            default_camera_config=default_camera_config, max_geom=max_geom,
-            visual_options=visual_options)
-        self.metadata = {"render_modes": list(RENDER_MODES),
-                         "render_fps": int(np.round(1.0 / self.dt))}
+            self,
+            os.path.join(ASSETS, self.family.spec.xml),
+            self.family.spec.frame_skip,
+            gym.spaces.Box(-np.inf, np.inf, (d,), np.float64),
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_id=camera_id,
+            camera_name=camera_name,
+            default_camera_config=default_camera_config,
+            max_geom=max_geom,
+            visual_options=visual_options,
+        )
+        self.metadata = {
+            "render_modes": list(RENDER_MODES),
+            "render_fps": int(np.round(1.0 / self.dt)),
+        }
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.family.act_dim,), np.float32)
         self._active = np.ones(1, dtype=bool)
 
@@ -122,7 +142,8 @@ class LocomotionEnv(MujocoEnv):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         obs, reward, terminated = self._dyn.step(
-            np.asarray(action, dtype=np.float64).reshape(1, -1), self._active)
+            np.asarray(action, dtype=np.float64).reshape(1, -1), self._active
+        )
         info = {"x_velocity": float(self._dyn.v_x[0])}
         if self.render_mode == "human":
             self.render()
@@ -131,8 +152,10 @@ class LocomotionEnv(MujocoEnv):
     def render(self):
         """A frame in ``render_mode`` (``rgb_array``: uint8 H x W x 3); None without one."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode: pass render_mode= to "
-                            "gymnasium.make (e.g. 'rgb_array')")
+            gym.logger.warn(
+                "render() called without a render_mode: pass render_mode= to "
+                "gymnasium.make (e.g. 'rgb_array')"
+            )
             return None
         viewer = self.mujoco_renderer._viewers.get(self.render_mode)
         if viewer is not None:  # several envs in one process: render in this env's context
@@ -140,11 +163,18 @@ class LocomotionEnv(MujocoEnv):
         return self.mujoco_renderer.render(self.render_mode)
 
 
-def record_episode(family: str, params: float | np.ndarray,
-                   policy: Callable[[np.ndarray], np.ndarray], *, width: int = DEFAULT_SIZE,
-                   height: int = DEFAULT_SIZE, seed: int | None = None, horizon: int = 100,
-                   camera_name: str | None = "track", obs_perm: np.ndarray | None = None,
-                   ) -> np.ndarray:
+def record_episode(
+    family: str,
+    params: float | np.ndarray,
+    policy: Callable[[np.ndarray], np.ndarray],
+    *,
+    width: int = DEFAULT_SIZE,
+    height: int = DEFAULT_SIZE,
+    seed: int | None = None,
+    horizon: int = 100,
+    camera_name: str | None = "track",
+    obs_perm: np.ndarray | None = None,
+) -> np.ndarray:
     """The frames of one episode of task ``params`` of ``family``: uint8 (T, height, width, 3).
 
     ``policy(obs) -> action`` sees the raw observation, or with ``obs_perm`` the augmented one
@@ -155,8 +185,14 @@ def record_episode(family: str, params: float | np.ndarray,
     frame rate is ``round(1 / dt)``, ``metadata["render_fps"]`` of the env.
     """
     p = np.atleast_1d(np.asarray(params, dtype=np.float64)).reshape(-1)
-    env = LocomotionEnv(family, float(p[0]), render_mode="rgb_array", width=width,
-                        height=height, camera_name=camera_name)
+    env = LocomotionEnv(
+        family,
+        float(p[0]),
+        render_mode="rgb_array",
+        width=width,
+        height=height,
+        camera_name=camera_name,
+    )
     try:
         obs, _ = env.reset(seed=seed)
         frames = [env.render()]
@@ -194,15 +230,15 @@ class StateRenderer:
     frees the OpenGL context.
     """
 
-    def __init__(self, env_name: str, width: int = 160, height: int = 120,
-                 camera_name: str = "track"):
+    def __init__(
+        self, env_name: str, width: int = 160, height: int = 120, camera_name: str = "track"
+    ):
         from dacorl.envs.locomotion import load_model
 
         self.model = load_model(env_name)
         self.width, self.height = int(width), int(height)
         vis = self.model.vis.global_  # the offscreen framebuffer must hold the frame
-        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight,
-                                                                           self.height)
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
         self.data = mujoco.MjData(self.model)
         self._gl = _gl_context_class()(self.width, self.height)
         self._gl.make_current()
@@ -214,8 +250,9 @@ class StateRenderer:
         self._opt = mujoco.MjvOption()
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._cam.fixedcamid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA,
-                                                 camera_name)
+        self._cam.fixedcamid = mujoco.mj_name2id(
+            self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name
+        )
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
 
     def render(self, qpos: np.ndarray) -> np.ndarray:
@@ -226,8 +263,15 @@ class StateRenderer:
         for t, q in enumerate(qpos):
             self.data.qpos[:] = q
             mujoco.mj_forward(self.model, self.data)
-            mujoco.mjv_updateScene(self.model, self.data, self._opt, None, self._cam,
-                                   mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+            mujoco.mjv_updateScene(
+                self.model,
+                self.data,
+                self._opt,
+                None,
+                self._cam,
+                mujoco.mjtCatBit.mjCAT_ALL,
+                self._scene,
+            )
             mujoco.mjr_render(self._rect, self._scene, self._ctx)
             mujoco.mjr_readPixels(out[t], None, self._rect, self._ctx)
         return out[:, ::-1]  # OpenGL's rows run bottom-up

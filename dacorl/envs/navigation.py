@@ -41,8 +41,13 @@ def split_params(nav_type: int, params: np.ndarray) -> tuple[np.ndarray, np.ndar
     return goals, centres
 
 
-def navigation_step(pos: np.ndarray, actions: np.ndarray, goals: np.ndarray,
-                    centres: np.ndarray | None, penalty: float):
+def navigation_step(
+    pos: np.ndarray,
+    actions: np.ndarray,
+    goals: np.ndarray,
+    centres: np.ndarray | None,
+    penalty: float,
+):
     """One step of B episodes. Returns (new positions, rewards, reached-goal flags).
 
     The action is clipped to [-0.1, 0.1] per axis; a step whose candidate position lies in a
@@ -72,8 +77,9 @@ class NavigationDynamics(BatchDynamics):
         spec = _TYPES[nav_type]
         self.goals, self.centres = split_params(nav_type, params)
         self.penalty = spec["penalty"]
-        self.start = np.broadcast_to(np.asarray(spec["start"], dtype=np.float64),
-                                     (len(self.goals), 2))
+        self.start = np.broadcast_to(
+            np.asarray(spec["start"], dtype=np.float64), (len(self.goals), 2)
+        )
         self.pos = self.start.copy()
 
     def reset(self) -> np.ndarray:
@@ -82,8 +88,9 @@ class NavigationDynamics(BatchDynamics):
 
     def step(self, actions, active):
         # Stepping all B rows is cheaper than gathering the active ones at this size.
-        new, reward, reached = navigation_step(self.pos, actions, self.goals, self.centres,
-                                               self.penalty)
+        new, reward, reached = navigation_step(
+            self.pos, actions, self.goals, self.centres, self.penalty
+        )
         self.pos = np.where(active[:, None], new, self.pos)
         return self.pos.copy(), reward, reached
 
@@ -130,8 +137,10 @@ class NavigationEnv(gym.Env):
             task = np.zeros(self.family.param_dim)
         task = np.asarray(task, dtype=np.float64).reshape(1, -1)
         if task.shape[1] != self.family.param_dim:
-            raise ValueError(f"task for nav_type={nav_type} needs {self.family.param_dim} "
-                             f"values (got {task.shape[1]})")
+            raise ValueError(
+                f"task for nav_type={nav_type} needs {self.family.param_dim} "
+                f"values (got {task.shape[1]})"
+            )
         if not self.family.is_valid(task[0]):
             raise ValueError("task puddles cover the start position")
         self.task = task[0]
@@ -144,6 +153,7 @@ class NavigationEnv(gym.Env):
         return self._dyn.reset()[0], {}
 
     def step(self, action):
-        obs, reward, reached = self._dyn.step(np.asarray(action, dtype=np.float64)[None],
-                                              np.ones(1, dtype=bool))
+        obs, reward, reached = self._dyn.step(
+            np.asarray(action, dtype=np.float64)[None], np.ones(1, dtype=bool)
+        )
         return obs[0], float(reward[0]), bool(reached[0]), False, {}

@@ -16,9 +16,11 @@ if TYPE_CHECKING:
 def __getattr__(name: str):
     if name == "make_method":
         from dacorl.methods.build import make_method
+
         return make_method
     if name == "Method":
         from dacorl.methods.base import Method
+
         return Method
     raise AttributeError(f"module 'dacorl.methods' has no attribute {name!r}")
 

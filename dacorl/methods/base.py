@@ -53,8 +53,9 @@ class Method(ABC):
         per run) or, for the Oracle, their labels."""
 
     @abstractmethod
-    def act_selected(self, obs: np.ndarray, keys: np.ndarray, rng: np.random.Generator,
-                     deterministic: bool) -> np.ndarray:
+    def act_selected(
+        self, obs: np.ndarray, keys: np.ndarray, rng: np.random.Generator, deterministic: bool
+    ) -> np.ndarray:
         """Actions for a batch of test episodes, row i acting with policy ``keys[i]``."""
 
     def context_state(self) -> dict:

@@ -53,31 +53,59 @@ def _kmeans(cfg, act_dim, rng):
 
 def _reward_shift(cfg, act_dim, rng):
     m = cfg.method
-    return RewardShiftContexts(RewardShiftDetector(m.long_window, m.short_window,
-                                                   _per_family(cfg, "threshold"), m.cooldown))
+    return RewardShiftContexts(
+        RewardShiftDetector(
+            m.long_window, m.short_window, _per_family(cfg, "threshold"), m.cooldown
+        )
+    )
 
 
 def _env_models(cfg, act_dim, rng):
     m = cfg.method
-    library = {"hidden": int(m.model_hidden), "sigma": float(m.sigma),
-               "concentration": float(m.concentration), "lr": float(m.model_lr),
-               "batch": int(m.model_batch), "init_epochs": int(m.init_epochs),
-               "shared_pool": int(m.shared_pool)}
-    return EnvModelContexts(act_dim, window=int(m.window), stride=int(m.window_stride),
-                            target=resolve_target(cfg), variant=str(m.variant),
-                            library_args=library, rng=rng)
+    library = {
+        "hidden": int(m.model_hidden),
+        "sigma": float(m.sigma),
+        "concentration": float(m.concentration),
+        "lr": float(m.model_lr),
+        "batch": int(m.model_batch),
+        "init_epochs": int(m.init_epochs),
+        "shared_pool": int(m.shared_pool),
+    }
+    return EnvModelContexts(
+        act_dim,
+        window=int(m.window),
+        stride=int(m.window_stride),
+        target=resolve_target(cfg),
+        variant=str(m.variant),
+        library_args=library,
+        rng=rng,
+    )
 
 
-CONTEXT_BUILDERS = {"crp": _crp, "labels": _labels, "single": _single, "kmeans": _kmeans,
-                    "reward_shift": _reward_shift, "env_models": _env_models}
+CONTEXT_BUILDERS = {
+    "crp": _crp,
+    "labels": _labels,
+    "single": _single,
+    "kmeans": _kmeans,
+    "reward_shift": _reward_shift,
+    "env_models": _env_models,
+}
 
 
 # ---- head layouts ----------------------------------------------------------------------------
 def _shared(mode: str):
     def build(cfg, obs_dim, act_dim, rng, contexts):
         k = contexts.k if mode == "fixed" else 1
-        return SharedHeads(obs_dim, act_dim, cfg.algo, mode=mode, head_init=cfg.head_init.name,
-                           rng=rng, num_heads=k)
+        return SharedHeads(
+            obs_dim,
+            act_dim,
+            cfg.algo,
+            mode=mode,
+            head_init=cfg.head_init.name,
+            rng=rng,
+            num_heads=k,
+        )
+
     return build
 
 
@@ -85,15 +113,20 @@ def _networks(cfg, obs_dim, act_dim, rng, contexts):
     return SeparateNetworks(obs_dim, act_dim, cfg.algo, rng=rng)
 
 
-LAYOUT_BUILDERS = {"single": _shared("single"), "expandable": _shared("expandable"),
-                   "fixed": _shared("fixed"), "networks": _networks}
+LAYOUT_BUILDERS = {
+    "single": _shared("single"),
+    "expandable": _shared("expandable"),
+    "fixed": _shared("fixed"),
+    "networks": _networks,
+}
 
 
 # ---- forgetting guards -----------------------------------------------------------------------
 def _distill(cfg, rng):
     m = cfg.method
-    return Distillation(m.kd_lambda, states=m.distill_states,
-                        current_head=m.distill_current_head, rng=rng)
+    return Distillation(
+        m.kd_lambda, states=m.distill_states, current_head=m.distill_current_head, rng=rng
+    )
 
 
 def _ewc(cfg, rng):
@@ -102,8 +135,12 @@ def _ewc(cfg, rng):
     # a shift's drop began at most short_window batches back: keep that many and one more
     history = int(m.short_window) + 1 if trigger == "shift" else 1
     paired = m.context_model == "reward_shift"  # CRL-Unsup's summary section
-    return EWC(_per_family(cfg, "lambda_ewc"), trigger=trigger, history=history,
-               summary_key="crlunsup" if paired else "ewc")
+    return EWC(
+        _per_family(cfg, "lambda_ewc"),
+        trigger=trigger,
+        history=history,
+        summary_key="crlunsup" if paired else "ewc",
+    )
 
 
 GUARD_BUILDERS = {"distill": _distill, "ewc": _ewc}
@@ -134,8 +171,10 @@ def make_method(cfg, obs_dim: int, act_dim: int, rng: np.random.Generator) -> Co
     if problem:
         raise ValueError(problem)
     if "ewc" in m.guards and m.heads == "networks":
-        raise ValueError("method.guards: ewc guards one shared network; it does not combine "
-                         "with method.heads=networks")
+        raise ValueError(
+            "method.guards: ewc guards one shared network; it does not combine "
+            "with method.heads=networks"
+        )
     contexts = CONTEXT_BUILDERS[m.context_model](cfg, act_dim, rng)
     layout = LAYOUT_BUILDERS[m.heads](cfg, obs_dim, act_dim, rng, contexts)
     guards = [GUARD_BUILDERS[g](cfg, rng) for g in m.guards]

@@ -76,6 +76,5 @@ def resolve_num_contexts(cfg) -> tuple[int, str]:
 
     setup = build_setup(cfg)
     seq = setup.tasks
-    feats = run_features(setup.family, seq.params, seq.perm, cfg.context.feature_episodes,
-                         cfg.seed)
+    feats = run_features(setup.family, seq.params, seq.perm, cfg.context.feature_episodes, cfg.seed)
     return detect(feats, cfg.context.alpha, cfg.context.sigma).num_contexts, "auto"

@@ -30,8 +30,15 @@ def merge(into: dict, extra: dict) -> dict:
 
 
 class ComposedMethod(Method):
-    def __init__(self, name: str, contexts: ContextModel, layout, guards: list[Guard], *,
-                 rng: np.random.Generator):
+    def __init__(
+        self,
+        name: str,
+        contexts: ContextModel,
+        layout,
+        guards: list[Guard],
+        *,
+        rng: np.random.Generator,
+    ):
         super().__init__()
         self.name = name
         self.rng = rng  # the method's stream, shared by its pieces (restored in place)
@@ -93,6 +100,7 @@ class ComposedMethod(Method):
                 more, more_logs = f(obs)
                 loss, logs = loss + more, {**logs, **more_logs}
             return loss, logs
+
         return total
 
     # ---- testing ---------------------------------------------------------------------------
@@ -112,16 +120,23 @@ class ComposedMethod(Method):
 
     # ---- checkpoints: plain data (dacorl.state) --------------------------------------------
     def state_dict(self) -> dict:
-        return {"rng": to_plain(self.rng), "updates": self._updates,
-                "assignments": list(self.assignments), "events": list(self.events),
-                "contexts": self.contexts.state_dict(), "layout": self.layout.state_dict(),
-                "guards": {g.name: g.state_dict() for g in self.guards}}
+        return {
+            "rng": to_plain(self.rng),
+            "updates": self._updates,
+            "assignments": list(self.assignments),
+            "events": list(self.events),
+            "contexts": self.contexts.state_dict(),
+            "layout": self.layout.state_dict(),
+            "guards": {g.name: g.state_dict() for g in self.guards},
+        }
 
     def load_state_dict(self, state: dict) -> None:
         """Continue from ``state`` in this freshly built method (same config)."""
         if set(state["guards"]) != {g.name for g in self.guards}:
-            raise ValueError(f"the saved state has guards {sorted(state['guards'])}, this "
-                             f"method {[g.name for g in self.guards]}")
+            raise ValueError(
+                f"the saved state has guards {sorted(state['guards'])}, this "
+                f"method {[g.name for g in self.guards]}"
+            )
         set_generator(self.rng, state["rng"])
         self._updates = int(state["updates"])
         self.assignments = [int(a) for a in state["assignments"]]

@@ -100,10 +100,12 @@ class FeatureContexts(ContextModel):
 
     def context_state(self):
         c = self.model
-        return {"num_contexts": c.num_contexts,
-                "posterior": np.asarray(c.last_posterior).tolist(),
-                "counts": c.counts.tolist(),
-                "centroids": c.centroids.tolist()}
+        return {
+            "num_contexts": c.num_contexts,
+            "posterior": np.asarray(c.last_posterior).tolist(),
+            "counts": c.counts.tolist(),
+            "centroids": c.centroids.tolist(),
+        }
 
     def state_dict(self):
         return {"model": plain_vars(self.model)}
@@ -124,8 +126,13 @@ class KMeansContexts(FeatureContexts):
         return self.model.k
 
     def summary_extra(self):
-        return {"cdkd": {"K": self.model.k, "K_source": self.k_source,
-                         "counts": self.model.counts.tolist()}}
+        return {
+            "cdkd": {
+                "K": self.model.k,
+                "K_source": self.k_source,
+                "counts": self.model.counts.tolist(),
+            }
+        }
 
 
 class RewardShiftContexts(ContextModel):
@@ -155,15 +162,22 @@ class RewardShiftContexts(ContextModel):
             return None
         self.segment += 1  # detections lag the change they see: this period starts it
         self.detected_shifts.append(update)
-        return Shift(self.segment, d.onset, f"reward shift detected: diff {d.diff:.3f} < "
-                     f"threshold {d.threshold:g}; segment {self.segment}")
+        return Shift(
+            self.segment,
+            d.onset,
+            f"reward shift detected: diff {d.diff:.3f} < "
+            f"threshold {d.threshold:g}; segment {self.segment}",
+        )
 
     def select(self, exploration, labels):
         return np.zeros(len(labels), dtype=int)
 
     def state_dict(self):
-        return {"detector": plain_vars(self.detector), "segment": self.segment,
-                "detected_shifts": list(self.detected_shifts)}
+        return {
+            "detector": plain_vars(self.detector),
+            "segment": self.segment,
+            "detected_shifts": list(self.detected_shifts),
+        }
 
     def load_state_dict(self, state):
         load_vars(self.detector, state["detector"])
@@ -172,17 +186,32 @@ class RewardShiftContexts(ContextModel):
 
     def summary_extra(self):
         d = self.detector
-        return {"detected_shifts": list(self.detected_shifts),
-                "crlunsup": {"threshold": d.threshold, "long_window": d.long.maxlen,
-                             "short_window": d.short.maxlen, "cooldown": d.cooldown}}
+        return {
+            "detected_shifts": list(self.detected_shifts),
+            "crlunsup": {
+                "threshold": d.threshold,
+                "long_window": d.long.maxlen,
+                "short_window": d.short.maxlen,
+                "cooldown": d.cooldown,
+            },
+        }
 
 
 class EnvModelContexts(ContextModel):
     """LLIRL: a CRP mixture of environment models over windows of each task's raw-state
     exploration episodes (the library is sized at the first task, by the raw observation)."""
 
-    def __init__(self, act_dim: int, *, window: int, stride: int, target: str, variant: str,
-                 library_args: dict, rng: np.random.Generator):
+    def __init__(
+        self,
+        act_dim: int,
+        *,
+        window: int,
+        stride: int,
+        target: str,
+        variant: str,
+        library_args: dict,
+        rng: np.random.Generator,
+    ):
         super().__init__()
         if window < 1 or stride < 1:
             raise ValueError("method.window and method.window_stride must be >= 1")
@@ -202,16 +231,19 @@ class EnvModelContexts(ContextModel):
     def _make_library(self, raw_dim: int) -> ModelLibrary:
         n_in = self.H * (raw_dim + self.act_dim)
         n_out = self.H * {"reward": 1, "next_state": raw_dim, "both": 1 + raw_dim}[self.target]
-        return ModelLibrary(n_in, n_out, rng=self.rng, variant=self.variant,
-                            **self.library_args)
+        return ModelLibrary(n_in, n_out, rng=self.rng, variant=self.variant, **self.library_args)
 
     def state_dict(self):
         lib = self.library
         if lib is None:
             return {"library": None}
         rest = plain_vars(lib, skip=("rng", "models", "shared"))  # rng: the method's, shared
-        return {"library": rest, "models": lib.models.params, "shared": lib.shared.params,
-                "raw_dim": self.raw_dim}
+        return {
+            "library": rest,
+            "models": lib.models.params,
+            "shared": lib.shared.params,
+            "raw_dim": self.raw_dim,
+        }
 
     def load_state_dict(self, state):
         self._sel_cache = {}
@@ -240,20 +272,33 @@ class EnvModelContexts(ContextModel):
         cached = self._sel_cache.get(id(exploration))
         if cached is None or cached["exploration"] is not exploration:
             x, y, cols = self._windows(exploration.rollout, exploration.raw_index)
-            cached = {"exploration": exploration, "x": x, "y": y,
-                      "task": cols // exploration.episodes, "ll": {}}
+            cached = {
+                "exploration": exploration,
+                "x": x,
+                "y": y,
+                "task": cols // exploration.episodes,
+                "ll": {},
+            }
             self._sel_cache[id(exploration)] = cached
-        return self.library.infer_many(cached["x"], cached["y"], cached["task"],
-                                       exploration.num_tasks, cached["ll"])
+        return self.library.infer_many(
+            cached["x"], cached["y"], cached["task"], exploration.num_tasks, cached["ll"]
+        )
 
     def context_state(self):
         last = {} if self.library is None else self.library.last
-        return {"num_contexts": self.num_contexts,
-                "counts": [] if self.library is None else list(self.library.counts),
-                "posterior": last.get("posterior", []),
-                "log_likelihood": last.get("log_likelihood", [])}
+        return {
+            "num_contexts": self.num_contexts,
+            "counts": [] if self.library is None else list(self.library.counts),
+            "posterior": last.get("posterior", []),
+            "log_likelihood": last.get("log_likelihood", []),
+        }
 
     def summary_extra(self):
-        return {"llirl": {"target": self.target, "window": self.H, "variant": self.variant,
-                          "cluster_counts": [] if self.library is None
-                          else list(self.library.counts)}}
+        return {
+            "llirl": {
+                "target": self.target,
+                "window": self.H,
+                "variant": self.variant,
+                "cluster_counts": [] if self.library is None else list(self.library.counts),
+            }
+        }

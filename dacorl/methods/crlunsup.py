@@ -39,8 +39,15 @@ import numpy as np
 # reward_shift x single x [ewc] (dacorl.registry), its shift hooks in dacorl.methods.contexts.
 from dacorl.methods.guards import EWCAnchors, Pair, diagonal_fisher, ewc_penalty
 
-__all__ = ["EWCAnchors", "Pair", "RewardShiftDetector", "diagonal_fisher", "ewc_penalty",
-           "family_value", "robust_threshold"]
+__all__ = [
+    "EWCAnchors",
+    "Pair",
+    "RewardShiftDetector",
+    "diagonal_fisher",
+    "ewc_penalty",
+    "family_value",
+    "robust_threshold",
+]
 
 
 class RewardShiftDetector:
@@ -52,8 +59,9 @@ class RewardShiftDetector:
 
     def __init__(self, long_window: int, short_window: int, threshold: float, cooldown: int):
         if not 1 <= short_window <= long_window:
-            raise ValueError("need 1 <= short_window <= long_window "
-                             f"(got {short_window}, {long_window})")
+            raise ValueError(
+                f"need 1 <= short_window <= long_window (got {short_window}, {long_window})"
+            )
         self.long: deque[float] = deque(maxlen=long_window)
         self.short: deque[float] = deque(maxlen=short_window)
         self.threshold = float(threshold)
@@ -84,7 +92,7 @@ class RewardShiftDetector:
     def _onset(self) -> int:
         """Pushes back to the first short-window entry below the pre-drop level + threshold."""
         short = list(self.short)
-        older = list(self.long)[:len(self.long) - len(short)]
+        older = list(self.long)[: len(self.long) - len(short)]
         if older:
             bar = float(np.mean(older)) + self.threshold
             for i, r in enumerate(short):
@@ -111,6 +119,8 @@ def family_value(table, family: str, override, key: str):
     if override is not None:
         return override
     if family not in table:
-        raise ValueError(f"method.{key} has no default for env.family={family!r} (defaults: "
-                         f"{', '.join(table)}); set method.{key} or add the family")
+        raise ValueError(
+            f"method.{key} has no default for env.family={family!r} (defaults: "
+            f"{', '.join(table)}); set method.{key} or add the family"
+        )
     return table[family]

@@ -41,8 +41,9 @@ class ModelStack:
     @staticmethod
     def concat(stacks: list[ModelStack]) -> ModelStack:
         stacks = [s for s in stacks if s.size]
-        return ModelStack([torch.cat(ps).contiguous()
-                           for ps in zip(*(s.params for s in stacks), strict=True)])
+        return ModelStack(
+            [torch.cat(ps).contiguous() for ps in zip(*(s.params for s in stacks), strict=True)]
+        )
 
     def forward(self, x: torch.Tensor, params: list[torch.Tensor] | None = None) -> torch.Tensor:
         """(N, in) or (K, N, in) -> (K, N, out)."""
@@ -54,17 +55,24 @@ class ModelStack:
         return torch.baddbmm(b3, h, w3)
 
     @torch.no_grad()
-    def window_log_density(self, x: torch.Tensor, y: torch.Tensor, sigma: float,
-                           chunk: int = 8192) -> torch.Tensor:
+    def window_log_density(
+        self, x: torch.Tensor, y: torch.Tensor, sigma: float, chunk: int = 8192
+    ) -> torch.Tensor:
         """log N(y - f_k(x); 0, sigma^2 I) per model and window, (K, N)."""
         d = y.shape[1]
         const = -0.5 * d * math.log(2 * math.pi * sigma**2)
-        out = [(-(self.forward(x[i:i + chunk]) - y[i:i + chunk]).pow(2).sum(-1)
-                / (2 * sigma**2) + const) for i in range(0, len(x), chunk)]
+        out = [
+            (
+                -(self.forward(x[i : i + chunk]) - y[i : i + chunk]).pow(2).sum(-1) / (2 * sigma**2)
+                + const
+            )
+            for i in range(0, len(x), chunk)
+        ]
         return torch.cat(out, dim=1)
 
-    def log_likelihood(self, x: torch.Tensor, y: torch.Tensor, sigma: float,
-                       product: bool = False) -> np.ndarray:
+    def log_likelihood(
+        self, x: torch.Tensor, y: torch.Tensor, sigma: float, product: bool = False
+    ) -> np.ndarray:
         """Per model (K,): log of the mean over windows of the window densities (LLIRL's), or
         with ``product`` log of their product (the sum of the window log densities)."""
         lw = self.window_log_density(x, y, sigma).double()
@@ -72,8 +80,16 @@ class ModelStack:
             return lw.sum(dim=1).numpy()
         return (torch.logsumexp(lw, dim=1) - math.log(lw.shape[1])).numpy()
 
-    def fit(self, x: torch.Tensor, y: torch.Tensor, lr: np.ndarray, batch: int,
-            order: np.ndarray, betas=(0.9, 0.999), eps: float = 1e-8) -> float:
+    def fit(
+        self,
+        x: torch.Tensor,
+        y: torch.Tensor,
+        lr: np.ndarray,
+        batch: int,
+        order: np.ndarray,
+        betas=(0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> float:
         """Minibatch Adam on the MSE, model k at learning rate ``lr[k]``, over the rows of
         ``x``/``y`` in ``order`` (a permutation: one epoch), ``batch`` rows per step.
 
@@ -87,7 +103,7 @@ class ModelStack:
         v = [torch.zeros_like(p) for p in ps]
         losses = []
         for step, i in enumerate(range(0, len(order), batch), start=1):
-            idx = torch.from_numpy(order[i:i + batch])
+            idx = torch.from_numpy(order[i : i + batch])
             err = self.forward(x[idx], ps) - y[idx]
             loss_k = err.pow(2).mean(dim=(1, 2))  # MSE per model (LLIRL's nn.MSELoss)
             grads = torch.autograd.grad(loss_k.sum(), ps)  # models do not share weights
@@ -107,15 +123,29 @@ class ModelLibrary:
     """The CRP mixture of environment models and its shared initial model: one EM step per
     task (rules in the module docstring). Pure of any policy: usable and testable on its own."""
 
-    def __init__(self, n_in: int, n_out: int, *, hidden: int, sigma: float,
-                 concentration: float, lr: float, batch: int, init_epochs: int,
-                 shared_pool: int, rng: np.random.Generator, variant: str = "original"):
+    def __init__(
+        self,
+        n_in: int,
+        n_out: int,
+        *,
+        hidden: int,
+        sigma: float,
+        concentration: float,
+        lr: float,
+        batch: int,
+        init_epochs: int,
+        shared_pool: int,
+        rng: np.random.Generator,
+        variant: str = "original",
+    ):
         if variant not in VARIANTS:
-            raise ValueError(f"method.variant must be one of: {', '.join(VARIANTS)} "
-                             f"(got {variant!r})")
+            raise ValueError(
+                f"method.variant must be one of: {', '.join(VARIANTS)} (got {variant!r})"
+            )
         if init_epochs < 1 or shared_pool < 1 or batch < 1:
-            raise ValueError("method.init_epochs, method.shared_pool and method.model_batch "
-                             "must be >= 1")
+            raise ValueError(
+                "method.init_epochs, method.shared_pool and method.model_batch must be >= 1"
+            )
         self.n_in, self.n_out, self.hidden = n_in, n_out, hidden
         self.sigma, self.alpha, self.lr, self.batch = float(sigma), float(concentration), lr, batch
         self.init_epochs, self.variant = int(init_epochs), variant
@@ -184,8 +214,11 @@ class ModelLibrary:
             self.models, self.shared = pair.select([0]), pair.select([1])
             self.counts, self.uids = [1.0], [self._uid()]
             self._pool_add(xt, yt)
-            self.last = {"posterior": [1.0], "log_likelihood":
-                         self._ll(self.models, xt, yt).tolist(), "model_loss": loss}
+            self.last = {
+                "posterior": [1.0],
+                "log_likelihood": self._ll(self.models, xt, yt).tolist(),
+                "model_loss": loss,
+            }
             return 0, True
         cand = ModelStack.concat([self.models, self.shared.select([0])])  # K clusters + new
         # E-step: posterior over the K clusters and the new one
@@ -217,8 +250,12 @@ class ModelLibrary:
             self.counts.append(0.0)
         self.counts[z] += 1.0
         self._train_shared(xt, yt)
-        self.last = {"posterior": post.tolist(), "log_likelihood": log_lik_after.tolist(),
-                     "log_likelihood_before": log_lik.tolist(), "model_loss": loss}
+        self.last = {
+            "posterior": post.tolist(),
+            "log_likelihood": log_lik_after.tolist(),
+            "log_likelihood_before": log_lik.tolist(),
+            "model_loss": loss,
+        }
         return z, added
 
     def infer(self, x: np.ndarray, y: np.ndarray) -> int:
@@ -226,16 +263,25 @@ class ModelLibrary:
         ll = self._ll(self.models, torch.from_numpy(x), torch.from_numpy(y))
         return int(np.argmax(ll))
 
-    def infer_many(self, x: np.ndarray, y: np.ndarray, task: np.ndarray, n_tasks: int,
-                   cache: dict | None = None) -> np.ndarray:
+    def infer_many(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        task: np.ndarray,
+        n_tasks: int,
+        cache: dict | None = None,
+    ) -> np.ndarray:
         """Argmax likelihood cluster of each of ``n_tasks`` tasks; ``task[i]`` is the task of
         window i. ``cache`` (model uid -> per-task log-likelihoods, for this same data) spares
         recomputing the models that have not changed since."""
         cache = {} if cache is None else cache
         todo = [i for i, u in enumerate(self.uids) if u not in cache]
         if todo:
-            lw = self.models.select(todo).window_log_density(
-                torch.from_numpy(x), torch.from_numpy(y), self.sigma).double()
+            lw = (
+                self.models.select(todo)
+                .window_log_density(torch.from_numpy(x), torch.from_numpy(y), self.sigma)
+                .double()
+            )
             for j, i in enumerate(todo):
                 ll = np.empty(n_tasks)
                 for t in range(n_tasks):

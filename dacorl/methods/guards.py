@@ -67,8 +67,9 @@ class Distillation(Guard):
 
     name = "distill"
 
-    def __init__(self, kd_lambda: float, *, states: int, current_head: bool,
-                 rng: np.random.Generator):
+    def __init__(
+        self, kd_lambda: float, *, states: int, current_head: bool, rng: np.random.Generator
+    ):
         self.kd_lambda = float(kd_lambda)
         self.states = int(states)  # states per iteration in E_s (0: all); unbiased subsample
         self.current_head = bool(current_head)
@@ -114,8 +115,13 @@ class Distillation(Guard):
         return self.kd_lambda * total, {"loss_distill": total.item()}
 
 
-def diagonal_fisher(policy: MultiHeadPolicy, params: list[torch.Tensor], obs: torch.Tensor,
-                    act: torch.Tensor, head: int = 0) -> list[torch.Tensor]:
+def diagonal_fisher(
+    policy: MultiHeadPolicy,
+    params: list[torch.Tensor],
+    obs: torch.Tensor,
+    act: torch.Tensor,
+    head: int = 0,
+) -> list[torch.Tensor]:
     """Diagonal Fisher ``mean_n (d log pi(a_n|s_n) / d theta)^2`` at ``params``.
 
     ``params`` are tensors aligned with ``policy.parameters()`` (e.g. a snapshot); ``obs`` (N,
@@ -146,15 +152,18 @@ def diagonal_fisher(policy: MultiHeadPolicy, params: list[torch.Tensor], obs: to
     d1, d2, dm, dls = torch.autograd.grad(lp.sum(), [u1, u2, mean, ls])
     n = max(len(obs), 1)
     fisher = {
-        "trunk.weight": d1.pow(2).T @ obs.pow(2) / n, "trunk.bias": d1.pow(2).sum(0) / n,
+        "trunk.weight": d1.pow(2).T @ obs.pow(2) / n,
+        "trunk.bias": d1.pow(2).sum(0) / n,
         hp + "fc.weight": d2.pow(2).T @ x1.detach().pow(2) / n,
         hp + "fc.bias": d2.pow(2).sum(0) / n,
         hp + "out.weight": dm.pow(2).T @ x2.detach().pow(2) / n,
         hp + "out.bias": dm.pow(2).sum(0) / n,
         hp + "log_std": dls.pow(2).sum(0) / n,
     }
-    return [fisher[name].detach() if name in fisher else torch.zeros_like(t)
-            for name, t in zip(names, params, strict=True)]
+    return [
+        fisher[name].detach() if name in fisher else torch.zeros_like(t)
+        for name, t in zip(names, params, strict=True)
+    ]
 
 
 def ewc_penalty(params: list[torch.Tensor], pairs: list[Pair], lam: float) -> torch.Tensor:
@@ -188,7 +197,7 @@ class EWCAnchors:
         f64 = [f.detach().double() for f in fisher]
         a64 = [a.detach().double() for a in anchor]
         for acc in (self._a, self._b, self._c):  # new heads since the last: zero sums
-            acc.extend(torch.zeros_like(f) for f in f64[len(acc):])
+            acc.extend(torch.zeros_like(f) for f in f64[len(acc) :])
         for i, (f, a) in enumerate(zip(f64, a64, strict=True)):
             self._a[i] += f
             self._b[i] += f * a
@@ -205,7 +214,7 @@ class EWCAnchors:
     def penalty(self, params: list[torch.Tensor], lam: float) -> torch.Tensor:
         total = params[0].new_zeros(())
         # parameters added after the last consolidation (a new head, last in order) are free
-        for p, w, mu in zip(params[:len(self.weight)], self.weight, self.centre, strict=True):
+        for p, w, mu in zip(params[: len(self.weight)], self.weight, self.centre, strict=True):
             total = total + (w * (p - mu).pow(2)).sum()
         return lam * (total + self.const)
 
@@ -222,11 +231,19 @@ class EWC(Guard):
 
     name = "ewc"
 
-    def __init__(self, lambda_ewc: float, *, trigger: str, history: int,
-                 summary_key: str = "ewc", summary_info: dict | None = None):
+    def __init__(
+        self,
+        lambda_ewc: float,
+        *,
+        trigger: str,
+        history: int,
+        summary_key: str = "ewc",
+        summary_info: dict | None = None,
+    ):
         if trigger not in EWC_TRIGGERS:
-            raise ValueError(f"method.ewc_trigger must be one of {', '.join(EWC_TRIGGERS)} "
-                             f"(got {trigger!r})")
+            raise ValueError(
+                f"method.ewc_trigger must be one of {', '.join(EWC_TRIGGERS)} (got {trigger!r})"
+            )
         self.lambda_ewc = float(lambda_ewc)
         self.trigger = trigger
         self.anchors = EWCAnchors()
@@ -247,18 +264,24 @@ class EWC(Guard):
 
     def before_update(self, layout, rollout, update):
         m = rollout.mask
-        self.history.append((update, [p.detach().clone() for p in layout.policy.parameters()],
-                             torch.from_numpy(rollout.obs[m].astype(np.float32)),
-                             torch.from_numpy(rollout.actions[m].astype(np.float32)),
-                             int(layout.head)))
+        self.history.append(
+            (
+                update,
+                [p.detach().clone() for p in layout.policy.parameters()],
+                torch.from_numpy(rollout.obs[m].astype(np.float32)),
+                torch.from_numpy(rollout.actions[m].astype(np.float32)),
+                int(layout.head),
+            )
+        )
 
     def on_shift(self, layout, onset):
         if self.trigger != "shift":
             return ""
         n_back = min(onset + 1, len(self.history) - 1)  # history[-1] is this update's batch
         batch = self.consolidate(layout.policy, n_back)
-        return (f"drop began at batch {batch + 1}; consolidation {self.consolidations} on "
-                f"batch {batch}")
+        return (
+            f"drop began at batch {batch + 1}; consolidation {self.consolidations} on batch {batch}"
+        )
 
     def consolidate(self, policy: MultiHeadPolicy, n_back: int) -> int:
         """Store (F, theta*) of the batch ``n_back`` before the latest; return its update."""
@@ -276,15 +299,19 @@ class EWC(Guard):
         def ewc_loss(obs):
             pen = self.anchors.penalty(list(layout.policy.parameters()), self.lambda_ewc)
             return pen, {"loss_ewc": pen.item()}
+
         return ewc_loss
 
     def context_state(self):
         return {"consolidations": self.consolidations}
 
     def state_dict(self):
-        return {"anchors": plain_vars(self.anchors), "last_pair": to_plain(self.last_pair),
-                "history": to_plain(self.history),
-                "consolidated_batches": list(self.consolidated_batches)}
+        return {
+            "anchors": plain_vars(self.anchors),
+            "last_pair": to_plain(self.last_pair),
+            "history": to_plain(self.history),
+            "consolidated_batches": list(self.consolidated_batches),
+        }
 
     def load_state_dict(self, state, layout):
         load_vars(self.anchors, state["anchors"])
@@ -293,10 +320,16 @@ class EWC(Guard):
         self.consolidated_batches = list(state["consolidated_batches"])
 
     def summary_extra(self):
-        where = ("last batch before the drop" if self.trigger == "shift"
-                 else "last batch of each task")
-        return {"consolidations": int(self.consolidations),
-                "consolidated_batches": list(self.consolidated_batches),
-                self.summary_key: {**self.summary_info, "lambda_ewc": self.lambda_ewc,
-                                   "fisher": f"per-step E[(grad log pi(a|s))^2], {where}, at "
-                                             "the parameters that collected it"}}
+        where = (
+            "last batch before the drop" if self.trigger == "shift" else "last batch of each task"
+        )
+        return {
+            "consolidations": int(self.consolidations),
+            "consolidated_batches": list(self.consolidated_batches),
+            self.summary_key: {
+                **self.summary_info,
+                "lambda_ewc": self.lambda_ewc,
+                "fisher": f"per-step E[(grad log pi(a|s))^2], {where}, at "
+                "the parameters that collected it",
+            },
+        }

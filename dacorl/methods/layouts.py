@@ -20,8 +20,17 @@ class SharedHeads:
     context, initialised by ``head_init``, SPEC 2.3) or ``fixed`` (``num_heads`` heads from the
     start, fresh random weights each: CDKD)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, algo_cfg, *, mode: str, head_init: str,
-                 rng: np.random.Generator, num_heads: int = 1):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        algo_cfg,
+        *,
+        mode: str,
+        head_init: str,
+        rng: np.random.Generator,
+        num_heads: int = 1,
+    ):
         if head_init not in HEAD_INITS:
             raise ValueError(f"head_init must be one of {', '.join(HEAD_INITS)}")
         self.mode, self.head_init, self.rng = mode, head_init, rng
@@ -64,8 +73,12 @@ class SharedHeads:
         return self.policy.act_numpy(obs, keys, rng, deterministic)
 
     def state_dict(self) -> dict:
-        return {"num_heads": self.policy.num_heads, "policy": self.policy.state_dict(),
-                "algo": self.algo.state_dict(), "head": self.head}
+        return {
+            "num_heads": self.policy.num_heads,
+            "policy": self.policy.state_dict(),
+            "algo": self.algo.state_dict(),
+            "head": self.head,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         while self.policy.num_heads < state["num_heads"]:  # heads added during the run
@@ -109,8 +122,11 @@ class SeparateNetworks:
         self.algos.append(make_algo(self.algo_cfg, policy))
 
     def state_dict(self) -> dict:
-        return {"policies": [p.state_dict() for p in self.policies],
-                "algos": [a.state_dict() for a in self.algos], "current": self.current}
+        return {
+            "policies": [p.state_dict() for p in self.policies],
+            "algos": [a.state_dict() for a in self.algos],
+            "current": self.current,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.policies, self.algos = [], []

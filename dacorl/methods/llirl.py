@@ -60,8 +60,16 @@ from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS
 from dacorl.rollout import Rollout
 
 TARGETS, VARIANTS = LLIRL_TARGETS, LLIRL_VARIANTS
-__all__ = ["TARGETS", "VARIANTS", "ModelLibrary", "ModelStack", "cluster_sequence",
-           "make_windows", "raw_rollout", "resolve_target"]
+__all__ = [
+    "TARGETS",
+    "VARIANTS",
+    "ModelLibrary",
+    "ModelStack",
+    "cluster_sequence",
+    "make_windows",
+    "raw_rollout",
+    "resolve_target",
+]
 
 
 # ---- data ------------------------------------------------------------------------------------
@@ -69,12 +77,18 @@ def raw_rollout(rollout: Rollout, raw_index: np.ndarray | None) -> Rollout:
     """The rollout with its observations reduced to the raw observation (no task parameters)."""
     if raw_index is None:
         raise ValueError("LLIRL needs the raw observation: the Exploration has no raw_index")
-    return Rollout(rollout.obs[..., raw_index], rollout.actions, rollout.rewards, rollout.mask,
-                   rollout.last_obs[..., raw_index])
+    return Rollout(
+        rollout.obs[..., raw_index],
+        rollout.actions,
+        rollout.rewards,
+        rollout.mask,
+        rollout.last_obs[..., raw_index],
+    )
 
 
-def make_windows(rollout: Rollout, horizon: int, target: str,
-                 stride: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def make_windows(
+    rollout: Rollout, horizon: int, target: str, stride: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Model inputs, targets and the episode (column) of every window of ``horizon`` steps.
 
     Input: the window's (s_t, a_t) pairs flattened in time order; target: its rewards, its next
@@ -104,7 +118,7 @@ def make_windows(rollout: Rollout, horizon: int, target: str,
         n = win(nxt)
         parts.append(n.reshape(n.shape[:2] + (-1,)))
     y = np.concatenate(parts, axis=-1)
-    valid = mask[horizon - 1:].copy()  # the window's last step happened
+    valid = mask[horizon - 1 :].copy()  # the window's last step happened
     valid[np.arange(len(valid)) % stride != 0] = False
     cols = np.broadcast_to(np.arange(b), valid.shape)
     x = x.reshape(x.shape[:2] + (-1,))
@@ -120,8 +134,10 @@ def resolve_target(cfg) -> str:
     for key in (cfg.env.name, cfg.env.family):
         if key in m.targets:
             return str(m.targets[key])
-    raise ValueError(f"method.target has no default for env {cfg.env.name!r} / family "
-                     f"{cfg.env.family!r}; set method.target to one of {', '.join(TARGETS)}")
+    raise ValueError(
+        f"method.target has no default for env {cfg.env.name!r} / family "
+        f"{cfg.env.family!r}; set method.target to one of {', '.join(TARGETS)}"
+    )
 
 
 # ---- clustering only, as a run does it (docs/llirl.md) ------------------------------------
@@ -140,15 +156,25 @@ def cluster_sequence(cfg) -> dict:
     method = build_method(cfg, setup)
     feat_rng = streams.learning(cfg.seed, "detection")
     for period in range(seq.num_tasks):
-        expl = explore(family, seq.params[period:period + 1], seq.perm,
-                       cfg.context.feature_episodes, feat_rng)
+        expl = explore(
+            family,
+            seq.params[period : period + 1],
+            seq.perm,
+            cfg.context.feature_episodes,
+            feat_rng,
+        )
         method.start_period(period, expl, int(seq.labels[period]))
     z = method.assignments
-    return {"env": cfg.env.name, "tasks_seed": int(cfg.tasks.seed),
-            "variant": str(cfg.method.variant), "K": method.num_contexts,
-            "ari": float(adjusted_rand_index(seq.labels, z)),
-            "counts": [int(c) for c in method.contexts.library.counts],
-            "assignments": [int(a) for a in z], "labels": seq.labels.tolist()}
+    return {
+        "env": cfg.env.name,
+        "tasks_seed": int(cfg.tasks.seed),
+        "variant": str(cfg.method.variant),
+        "K": method.num_contexts,
+        "ari": float(adjusted_rand_index(seq.labels, z)),
+        "counts": [int(c) for c in method.contexts.library.counts],
+        "assignments": [int(a) for a in z],
+        "labels": seq.labels.tolist(),
+    }
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -170,8 +196,7 @@ def main(argv: list[str] | None = None) -> None:
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)
     out = cluster_sequence(cfg)
-    print(json.dumps({k: out[k] for k in ("env", "tasks_seed", "variant", "K", "ari",
-                                          "counts")}))
+    print(json.dumps({k: out[k] for k in ("env", "tasks_seed", "variant", "K", "ari", "counts")}))
 
 
 if __name__ == "__main__":

@@ -46,9 +46,12 @@ class MethodConfig:
     # Chosen blind on tasks.seed=1 for CRL-Unsup by the rules of docs/crlunsup.md
     # (conf/method/crlunsup_ewc.yaml carries the same values, with the measurements):
     # threshold of the reward-shift detector, lambda_ewc of the EWC guard.
-    per_family: dict[str, EWCFamilyDefaults] = field(default_factory=lambda: {
-        "navigation": EWCFamilyDefaults(threshold=-4.2, lambda_ewc=0.001),
-        "locomotion": EWCFamilyDefaults(threshold=-59.0, lambda_ewc=0.01)})
+    per_family: dict[str, EWCFamilyDefaults] = field(
+        default_factory=lambda: {
+            "navigation": EWCFamilyDefaults(threshold=-4.2, lambda_ewc=0.001),
+            "locomotion": EWCFamilyDefaults(threshold=-59.0, lambda_ewc=0.01),
+        }
+    )
 
 
 @dataclass

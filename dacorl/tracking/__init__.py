@@ -11,8 +11,20 @@ from dacorl.tracking.base import TOPICS, Sink, Tracker
 from dacorl.tracking.mcap_sink import McapSink
 from dacorl.tracking.reader import McapRecovery, read_mcap, read_run, recover_mcap
 
-__all__ = ["TOPICS", "McapRecovery", "McapSink", "Sink", "Tracker", "make_sinks", "part_name",
-           "read_mcap", "read_run", "recover_mcap", "register_sink", "sink_names"]
+__all__ = [
+    "TOPICS",
+    "McapRecovery",
+    "McapSink",
+    "Sink",
+    "Tracker",
+    "make_sinks",
+    "part_name",
+    "read_mcap",
+    "read_run",
+    "recover_mcap",
+    "register_sink",
+    "sink_names",
+]
 
 
 def part_name(stem: str, suffix: str, part: int) -> str:

@@ -52,12 +52,18 @@ class RrdRecovery:
         name = self.path.name
         if not self.readable:
             return f"{name}: unreadable ({self.error})"
-        span = (f"{self.rows} rows up to global iteration {self.last_iteration} "
-                f"(last test {self.last_test})")
+        span = (
+            f"{self.rows} rows up to global iteration {self.last_iteration} "
+            f"(last test {self.last_test})"
+        )
         if self.complete:
             return f"{name}: complete; {span}"
-        cut = (f"; {self.file_bytes - self.good_bytes} trailing bytes of a half-written "
-               "message dropped" if self.salvaged else "")
+        cut = (
+            f"; {self.file_bytes - self.good_bytes} trailing bytes of a half-written "
+            "message dropped"
+            if self.salvaged
+            else ""
+        )
         return f"{name}: truncated; recovered {span}; footer missing{cut}"
 
 
@@ -177,21 +183,28 @@ def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
         lines.append(f"  summary.json: {s}")
         status = BROKEN
     elif s is not None:
-        lines.append(f"  summary.json: run finished ({s.get('iterations')} iterations, "
-                     f"R_bar_ave {s.get('R_bar_ave')})")
+        lines.append(
+            f"  summary.json: run finished ({s.get('iterations')} iterations, "
+            f"R_bar_ave {s.get('R_bar_ave')})"
+        )
     else:
         planned = _planned_iterations(m) if m else None
         done = m.last_iteration if m else None
         of = f" of {planned}" if planned else ""
-        lines.append(f"  summary.json: missing: the run stopped at global iteration "
-                     f"{done}{of}; tests after the last one above are lost")
+        lines.append(
+            f"  summary.json: missing: the run stopped at global iteration "
+            f"{done}{of}; tests after the last one above are lost"
+        )
         status = max(status, TRUNCATED)
     return status, lines
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m dacorl.tracking.check", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m dacorl.tracking.check",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("run_dirs", nargs="+", type=Path, metavar="RUN_DIR")
     args = p.parse_args(argv)
     worst = OK

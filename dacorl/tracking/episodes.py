@@ -22,8 +22,9 @@ from dacorl.rollout import collect
 EPISODES = 3  # paths per period: about 2.4 kB each in run.rrd
 
 
-def period_episodes(loop, test: dict, rng: np.random.Generator,
-                    episodes: int = EPISODES) -> dict | None:
+def period_episodes(
+    loop, test: dict, rng: np.random.Generator, episodes: int = EPISODES
+) -> dict | None:
     """The ``/episodes`` record for the period ``test`` (the period's last ``/test`` record)
     ended; ``loop`` is the :class:`dacorl.loop.ContinualLoop` (its setup, method, settings)."""
     from dacorl.envs.locomotion import LocomotionFamily
@@ -39,21 +40,28 @@ def period_episodes(loop, test: dict, rng: np.random.Generator,
     params = np.asarray(seq.params[p], dtype=np.float64)
     env = AugmentedBatch(family, np.repeat(params[None], episodes, axis=0), seq.perm, rng)
     keys = np.full(episodes, key)
-    ro = collect(env, lambda o: loop.method.act_selected(o, keys, rng, loop.s.deterministic),
-                 family.horizon)
+    ro = collect(
+        env, lambda o: loop.method.act_selected(o, keys, rng, loop.s.deterministic), family.horizon
+    )
     inv = np.argsort(seq.perm)  # observations are concat(raw, params)[:, perm]
     raw = ro.obs[:, :, inv][:, :, :2]
     last = ro.last_obs[:, inv][:, :2]
-    paths = [np.vstack([raw[ro.mask[:, b], b], last[b:b + 1]]).round(4).tolist()
-             for b in range(episodes)]
+    paths = [
+        np.vstack([raw[ro.mask[:, b], b], last[b : b + 1]]).round(4).tolist()
+        for b in range(episodes)
+    ]
     goals, centres = split_params(family.nav_type, params)
-    return {"global_iteration": int(test["global_iteration"]), "period": p, "task": p,
-            "policy_keys": keys.tolist(),
-            "returns": [round(float(x), 4) for x in ro.episode_returns],
-            "paths": paths, "start": np.asarray(family.start, float).tolist(),
-            "goal": goals[0].tolist(),
-            "puddles": [] if centres is None else
-            np.column_stack([centres[0], PUDDLE_RADII]).tolist()}
+    return {
+        "global_iteration": int(test["global_iteration"]),
+        "period": p,
+        "task": p,
+        "policy_keys": keys.tolist(),
+        "returns": [round(float(x), 4) for x in ro.episode_returns],
+        "paths": paths,
+        "start": np.asarray(family.start, float).tolist(),
+        "goal": goals[0].tolist(),
+        "puddles": [] if centres is None else np.column_stack([centres[0], PUDDLE_RADII]).tolist(),
+    }
 
 
 class _Recorded:
@@ -89,11 +97,23 @@ def locomotion_episode(loop, test: dict, rng: np.random.Generator) -> dict:
     params = np.asarray(seq.params[p], dtype=np.float64)
     env = _Recorded(AugmentedBatch(family, params[None], seq.perm, rng))
     keys = np.array([key])
-    ro = collect(env, lambda o: loop.method.act_selected(o, keys, rng, loop.s.deterministic),
-                 family.horizon, record=False)
-    return {"global_iteration": int(test["global_iteration"]), "period": p, "task": p,
-            "policy_keys": [key], "returns": [round(float(ro.episode_returns[0]), 4)],
-            "env": family.name, "target_velocity": round(float(params[0]), 6),
-            "dt": float(env.env.dynamics.dt), "horizon": int(family.horizon),
-            "steps": len(env.velocity), "qpos": np.round(env.qpos, 4).tolist(),
-            "x_velocity": np.round(env.velocity, 4).tolist()}
+    ro = collect(
+        env,
+        lambda o: loop.method.act_selected(o, keys, rng, loop.s.deterministic),
+        family.horizon,
+        record=False,
+    )
+    return {
+        "global_iteration": int(test["global_iteration"]),
+        "period": p,
+        "task": p,
+        "policy_keys": [key],
+        "returns": [round(float(ro.episode_returns[0]), 4)],
+        "env": family.name,
+        "target_velocity": round(float(params[0]), 6),
+        "dt": float(env.env.dynamics.dt),
+        "horizon": int(family.horizon),
+        "steps": len(env.velocity),
+        "qpos": np.round(env.qpos, 4).tolist(),
+        "x_velocity": np.round(env.velocity, 4).tolist(),
+    }

@@ -31,21 +31,30 @@ class McapSink(Sink):
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
         for topic, schema in TOPICS.items():
-            body = {"$schema": "https://json-schema.org/draft/2020-12/schema",
-                    "type": "object", **schema}
-            sid = self._w.register_schema(name=topic.strip("/"), encoding="jsonschema",
-                                          data=json.dumps(body).encode())
-            self._channels[topic] = self._w.register_channel(topic=topic,
-                                                             message_encoding="json",
-                                                             schema_id=sid)
+            body = {
+                "$schema": "https://json-schema.org/draft/2020-12/schema",
+                "type": "object",
+                **schema,
+            }
+            sid = self._w.register_schema(
+                name=topic.strip("/"), encoding="jsonschema", data=json.dumps(body).encode()
+            )
+            self._channels[topic] = self._w.register_channel(
+                topic=topic, message_encoding="json", schema_id=sid
+            )
             self._seq[topic] = 0
 
     def metadata(self, name, data):
         self._w.add_metadata(name, {k: str(v) for k, v in data.items()})
 
     def log(self, topic, record, time_ns):
-        self._w.add_message(self._channels[topic], log_time=time_ns, publish_time=time_ns,
-                            data=dumps(record), sequence=self._seq[topic])
+        self._w.add_message(
+            self._channels[topic],
+            log_time=time_ns,
+            publish_time=time_ns,
+            data=dumps(record),
+            sequence=self._seq[topic],
+        )
         self._seq[topic] += 1
 
     def flush(self):

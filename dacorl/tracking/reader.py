@@ -73,8 +73,12 @@ class McapRecovery:
     @property
     def last_iteration(self) -> int | None:
         """The largest global iteration any recovered record carries."""
-        its = [r["global_iteration"] for t in ("/train", "/test", "/event")
-               for r in self.topics.get(t, ()) if "global_iteration" in r]
+        its = [
+            r["global_iteration"]
+            for t in ("/train", "/test", "/event")
+            for r in self.topics.get(t, ())
+            if "global_iteration" in r
+        ]
         return max(its) if its else None
 
     @property
@@ -86,24 +90,37 @@ class McapRecovery:
         """One line: e.g. ``metrics.mcap: truncated; recovered 123 messages up to global
         iteration 40 (last test 40); footer missing``."""
         name = self.path.name
-        span = (f"{self.num_messages} messages up to global iteration {self.last_iteration} "
-                f"(last test {self.last_test})")
+        span = (
+            f"{self.num_messages} messages up to global iteration {self.last_iteration} "
+            f"(last test {self.last_test})"
+        )
         if self.complete:
             return f"{name}: complete; {span}"
-        tail = "footer read" if self.footer else (
-            f"footer missing; {self.file_bytes - self.good_bytes} trailing bytes undecodable "
-            f"({self.tail_error})")
+        tail = (
+            "footer read"
+            if self.footer
+            else (
+                f"footer missing; {self.file_bytes - self.good_bytes} trailing bytes undecodable "
+                f"({self.tail_error})"
+            )
+        )
         if not self.damaged:
             what = "truncated" if self.num_messages else "unreadable"
             return f"{name}: {what}; recovered {span}; {tail}"
         regions = ", ".join(f"{a}-{b}" for a, b, _ in self.damaged[:3]) + (
-            f" and {len(self.damaged) - 3} more" if len(self.damaged) > 3 else "")
+            f" and {len(self.damaged) - 3} more" if len(self.damaged) > 3 else ""
+        )
         lost = sum(b - a for a, b, _ in self.damaged)
         what = "damaged" if self.footer else "damaged and truncated"
-        orphans = (f"; {self.orphans} messages of channels defined in a damaged chunk dropped"
-                   if self.orphans else "")
-        return (f"{name}: {what}; recovered {span}; {lost} damaged bytes skipped (bytes "
-                f"{regions}: {self.damaged[0][2]}){orphans}; {tail}")
+        orphans = (
+            f"; {self.orphans} messages of channels defined in a damaged chunk dropped"
+            if self.orphans
+            else ""
+        )
+        return (
+            f"{name}: {what}; recovered {span}; {lost} damaged bytes skipped (bytes "
+            f"{regions}: {self.damaged[0][2]}){orphans}; {tail}"
+        )
 
 
 class _Damage(Exception):
@@ -128,15 +145,18 @@ def _record_at(data: bytes, pos: int):
         raise EndOfFile()
     if op not in _KINDS:
         raise _Damage(f"unknown opcode 0x{op:02x} at byte {pos}")
-    stream = ReadDataStream(io.BytesIO(data[pos + _HEAD:end]))
+    stream = ReadDataStream(io.BytesIO(data[pos + _HEAD : end]))
     try:
         rec = Message.read(stream, length) if op == Opcode.MESSAGE else _KINDS[op].read(stream)
         inner = breakup_chunk(rec, validate_crc=True) if isinstance(rec, Chunk) else [rec]
-        items = [(r.channel_id, json.loads(r.data)) if isinstance(r, Message) else r
-                 for r in inner if isinstance(r, Message | Channel)]
+        items = [
+            (r.channel_id, json.loads(r.data)) if isinstance(r, Message) else r
+            for r in inner
+            if isinstance(r, Message | Channel)
+        ]
     except Exception as e:  # noqa: BLE001 - whatever fails to decode is damage
         raise _Damage(_why(e)) from None
-    if isinstance(rec, Footer) and not MAGIC.startswith(data[end:end + len(MAGIC)]):
+    if isinstance(rec, Footer) and not MAGIC.startswith(data[end : end + len(MAGIC)]):
         raise _Damage("no magic after the footer")  # (a cut inside the magic loses nothing)
     return end, rec, items
 
@@ -168,8 +188,7 @@ def _resume_at(data: bytes, pos: int, declared_end: int | None, after: int) -> i
         p = m.start()
         if p + _HEAD > len(data):
             return None
-        if p + _HEAD + struct.unpack_from("<Q", data, p + 1)[0] <= len(data) \
-                and _anchored(data, p):
+        if p + _HEAD + struct.unpack_from("<Q", data, p + 1)[0] <= len(data) and _anchored(data, p):
             return p
     return None
 
@@ -177,7 +196,7 @@ def _resume_at(data: bytes, pos: int, declared_end: int | None, after: int) -> i
 def _summary_channels(data: bytes) -> dict[int, str]:
     """Channel id -> topic from the summary section, when the footer and it are intact."""
     foot = len(data) - len(MAGIC) - _FOOTER
-    if foot < len(MAGIC) or data[-len(MAGIC):] != MAGIC or data[foot] != Opcode.FOOTER:
+    if foot < len(MAGIC) or data[-len(MAGIC) :] != MAGIC or data[foot] != Opcode.FOOTER:
         return {}
     pos, out = struct.unpack_from("<Q", data, foot + _HEAD)[0], {}
     while 0 < pos < foot:
@@ -220,8 +239,11 @@ class _Reader:
     def damage(self, pos: int, e: Exception, after: int) -> int | None:
         """Note the loss at ``pos``; where to read on (None: the rest is lost)."""
         data = self.data
-        declared = pos + _HEAD + struct.unpack_from("<Q", data, pos + 1)[0] \
-            if pos + _HEAD <= len(data) else None
+        declared = (
+            pos + _HEAD + struct.unpack_from("<Q", data, pos + 1)[0]
+            if pos + _HEAD <= len(data)
+            else None
+        )
         nxt = _resume_at(data, pos, declared, after)
         if nxt is None:
             self.rec.tail_error = _why(e)
@@ -236,9 +258,9 @@ def _start(data: bytes, rec: McapRecovery) -> int | None:
     if len(data) < len(MAGIC):
         rec.tail_error, rec.raw_error = "EndOfFile", "EndOfFile: "
         return None
-    if data[:len(MAGIC)] == MAGIC:
+    if data[: len(MAGIC)] == MAGIC:
         return len(MAGIC)
-    bad = InvalidMagic(tuple(data[:len(MAGIC)]))
+    bad = InvalidMagic(tuple(data[: len(MAGIC)]))
     if _anchored(data, len(MAGIC)):
         rec.damaged.append((0, len(MAGIC), _why(bad)))
         return len(MAGIC)
@@ -261,8 +283,12 @@ def recover_mcap(path: str | os.PathLike) -> McapRecovery:
             continue
         reader.take(r, items)
         last = pos
-        if isinstance(r, DataEnd) and r.data_section_crc and not rec.damaged \
-                and zlib.crc32(data[:pos]) != r.data_section_crc:  # an undecoded alteration
+        if (
+            isinstance(r, DataEnd)
+            and r.data_section_crc
+            and not rec.damaged
+            and zlib.crc32(data[:pos]) != r.data_section_crc
+        ):  # an undecoded alteration
             rec.damaged.append((pos, pos, "CRCValidationError: data section CRC mismatch"))
         rec.good_bytes, pos = end, end
         if isinstance(r, Footer):
@@ -291,8 +317,10 @@ def read_mcap(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict]]
 def record_parts(run_dir: str | os.PathLike, stem: str, suffix: str) -> list[Path]:
     """``<stem><suffix>`` and, after resumes, ``<stem>.part1<suffix>``, ... in order."""
     run_dir = Path(run_dir)
-    parts = sorted(run_dir.glob(f"{stem}.part*{suffix}"),
-                   key=lambda p: int(p.name.split(".part")[1].split(".")[0]))
+    parts = sorted(
+        run_dir.glob(f"{stem}.part*{suffix}"),
+        key=lambda p: int(p.name.split(".part")[1].split(".")[0]),
+    )
     first = run_dir / f"{stem}{suffix}"
     return ([first] if first.exists() else []) + parts
 
@@ -316,9 +344,12 @@ def read_run(run_dir: str | os.PathLike) -> tuple[dict[str, list[dict]], dict[st
     return topics, meta
 
 
-def join_part(topics: dict[str, list[dict]], meta: dict[str, dict],
-              part_topics: dict[str, list[dict]], part_meta: dict[str, dict]
-              ) -> dict[str, list[dict]]:
+def join_part(
+    topics: dict[str, list[dict]],
+    meta: dict[str, dict],
+    part_topics: dict[str, list[dict]],
+    part_meta: dict[str, dict],
+) -> dict[str, list[dict]]:
     """The history so far with the next part appended (``meta`` is updated in place).
 
     A part that resumed starts with a ``resume`` metadata record holding the message counts

@@ -25,81 +25,125 @@ from dacorl.tracking.rerun_style import series
 LEGEND_ROWS = 12  # contexts the legend view frames (more: zoom out)
 
 
-def _image_view(name: str, origin: str, rows: int | None, cols: int | None,
-                contents: str = "$origin/**") -> rrb.Spatial2DView:
+def _image_view(
+    name: str, origin: str, rows: int | None, cols: int | None, contents: str = "$origin/**"
+) -> rrb.Spatial2DView:
     """The origin's own transform is not applied in its view: images that carry one (their
     place and scale) are shown from their parent."""
-    bounds = (rrb.VisualBounds2D(x_range=(0, cols), y_range=(0, rows))
-              if rows and cols else None)
-    return rrb.Spatial2DView(name=name, origin=origin, contents=contents,
-                             visual_bounds=bounds)
+    bounds = rrb.VisualBounds2D(x_range=(0, cols), y_range=(0, rows)) if rows and cols else None
+    return rrb.Spatial2DView(name=name, origin=origin, contents=contents, visual_bounds=bounds)
 
 
-def run_blueprint(map_title: str, *, num_tasks: int | None = None,
-                  behaviour: bool = False, video: bool = False) -> rrb.Blueprint:
+def run_blueprint(
+    map_title: str, *, num_tasks: int | None = None, behaviour: bool = False, video: bool = False
+) -> rrb.Blueprint:
     """``num_tasks`` frames the heatmaps (else they fit what is there);
     ``behaviour``: a view of the test episodes (navigation: paths, goal and puddles);
     ``video``: a view of a test episode per period (MuJoCo: ``behaviour/video``)."""
     curves = rrb.Horizontal(
-        series("Test return: R_ave, R-bar_ave so far", "/metrics",
-               ["/metrics/R_ave", "/metrics/R_bar_ave"]),
+        series(
+            "Test return: R_ave, R-bar_ave so far",
+            "/metrics",
+            ["/metrics/R_ave", "/metrics/R_bar_ave"],
+        ),
         series("Forgetting so far", "/metrics/forgetting", legend=False),
         series("Training return", "/train/return", legend=False),
         rrb.Vertical(
             series("K_t: contexts so far", "/context/K", legend=False),
-            series("ARI so far (assigned vs true contexts)", "/context/ari", legend=False,
-                   y_range=(-0.05, 1.05))),
+            series(
+                "ARI so far (assigned vs true contexts)",
+                "/context/ari",
+                legend=False,
+                y_range=(-0.05, 1.05),
+            ),
+        ),
     )
     training = rrb.Horizontal(
         series("RL loss", "/train/loss", ["/train/loss/rl", "/train/loss/total"]),
-        series("Distillation and EWC losses", "/train/loss",
-               ["/train/loss/**", "- /train/loss/rl", "- /train/loss/total"]),
+        series(
+            "Distillation and EWC losses",
+            "/train/loss",
+            ["/train/loss/**", "- /train/loss/rl", "- /train/loss/total"],
+        ),
         rrb.Tabs(
             series("Gradient norm (before clipping)", "/train/grad_norm", legend=False),
-            series("Other training signals", "/train",
-                   ["/train/**", "- /train/return", "- /train/loss/**", "- /train/grad_norm"]),
+            series(
+                "Other training signals",
+                "/train",
+                ["/train/**", "- /train/return", "- /train/loss/**", "- /train/grad_norm"],
+            ),
         ),
-        rrb.BarChartView(name="Latest test: return per task", origin="/test/returns",
-                         plot_legend=rrb.PlotLegend(visible=False)),
+        rrb.BarChartView(
+            name="Latest test: return per task",
+            origin="/test/returns",
+            plot_legend=rrb.PlotLegend(visible=False),
+        ),
     )
     # a period is one unit wide in the tasks x tests images: they are as wide as R_i(j)
     heatmaps = rrb.Horizontal(
-        _image_view("Test return: tasks (rows) x tests (columns)", "/test/heatmap",
-                    num_tasks, num_tasks, "/test/heatmap/returns"),
-        _image_view("Head used: tasks x tests (colour: context)", "/test/heatmap",
-                    num_tasks, num_tasks, "/test/heatmap/heads"),
-        _image_view("Transfer R_i(j): task i x period j", "/test/transfer", num_tasks,
-                    num_tasks),
+        _image_view(
+            "Test return: tasks (rows) x tests (columns)",
+            "/test/heatmap",
+            num_tasks,
+            num_tasks,
+            "/test/heatmap/returns",
+        ),
+        _image_view(
+            "Head used: tasks x tests (colour: context)",
+            "/test/heatmap",
+            num_tasks,
+            num_tasks,
+            "/test/heatmap/heads",
+        ),
+        _image_view("Transfer R_i(j): task i x period j", "/test/transfer", num_tasks, num_tasks),
     )
     bottom: list = [
         rrb.Horizontal(
             rrb.Spatial2DView(name=map_title, origin="/context/map"),
-            rrb.Spatial2DView(name="Legend", origin="/context/legend",
-                              visual_bounds=rrb.VisualBounds2D(x_range=(-3.2, 3.2),
-                                                               y_range=(-0.8, LEGEND_ROWS))),
-            column_shares=[2.2, 1]),
-        rrb.Spatial2DView(name="Context posterior at the period start",
-                          origin="/context/posterior"),
+            rrb.Spatial2DView(
+                name="Legend",
+                origin="/context/legend",
+                visual_bounds=rrb.VisualBounds2D(x_range=(-3.2, 3.2), y_range=(-0.8, LEGEND_ROWS)),
+            ),
+            column_shares=[2.2, 1],
+        ),
+        rrb.Spatial2DView(
+            name="Context posterior at the period start", origin="/context/posterior"
+        ),
     ]
     if behaviour:
-        bottom.append(rrb.Spatial2DView(
-            name="Behaviour: the period's task and its test episodes", origin="/behaviour",
-            visual_bounds=rrb.VisualBounds2D(x_range=(-0.65, 0.65), y_range=(-0.65, 0.65))))
+        bottom.append(
+            rrb.Spatial2DView(
+                name="Behaviour: the period's task and its test episodes",
+                origin="/behaviour",
+                visual_bounds=rrb.VisualBounds2D(x_range=(-0.65, 0.65), y_range=(-0.65, 0.65)),
+            )
+        )
     elif video:
-        bottom.append(rrb.Spatial2DView(
-            name="Behaviour: a test episode (timeline episode_time plays them)",
-            origin="/behaviour",
-            visual_bounds=rrb.VisualBounds2D(x_range=(-0.55, 0.55), y_range=(-0.5, 0.42))))
-    bottom.append(rrb.Tabs(
-        rrb.TextDocumentView(name="Summary", origin="/run/summary"),
-        rrb.TextLogView(name="Events", origin="/events"),
-        rrb.TextLogView(name="Log", origin="/logs"),
-        rrb.TextDocumentView(name="Config", origin="/run/config"),
-        active_tab="Summary"))
+        bottom.append(
+            rrb.Spatial2DView(
+                name="Behaviour: a test episode (timeline episode_time plays them)",
+                origin="/behaviour",
+                visual_bounds=rrb.VisualBounds2D(x_range=(-0.55, 0.55), y_range=(-0.5, 0.42)),
+            )
+        )
+    bottom.append(
+        rrb.Tabs(
+            rrb.TextDocumentView(name="Summary", origin="/run/summary"),
+            rrb.TextLogView(name="Events", origin="/events"),
+            rrb.TextLogView(name="Log", origin="/logs"),
+            rrb.TextDocumentView(name="Config", origin="/run/config"),
+            active_tab="Summary",
+        )
+    )
     return rrb.Blueprint(
-        rrb.Vertical(curves, training, heatmaps,
-                     rrb.Horizontal(*bottom, column_shares=[1.6, 1, 1, 1][: len(bottom)]),
-                     row_shares=[1, 1, 1.2, 1.5]),
+        rrb.Vertical(
+            curves,
+            training,
+            heatmaps,
+            rrb.Horizontal(*bottom, column_shares=[1.6, 1, 1, 1][: len(bottom)]),
+            row_shares=[1, 1, 1.2, 1.5],
+        ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(timeline="iteration", play_state="following", state="collapsed"),
@@ -134,9 +178,11 @@ def read_blueprint(path) -> dict:
         parts = path_.strip("/").split("/")
         if parts[0] == "view" and len(parts) == 2:
             v = views.setdefault(parts[1], {})
-            v.update(name=fields.get("ViewBlueprint:display_name"),
-                     cls=fields.get("ViewBlueprint:class_identifier"),
-                     origin=fields.get("ViewBlueprint:space_origin"))
+            v.update(
+                name=fields.get("ViewBlueprint:display_name"),
+                cls=fields.get("ViewBlueprint:class_identifier"),
+                origin=fields.get("ViewBlueprint:space_origin"),
+            )
         elif parts[0] == "view":
             v = views.setdefault(parts[1], {})
             if "ViewContents:query" in fields:
@@ -148,7 +194,8 @@ def read_blueprint(path) -> dict:
             containers[parts[1]] = {
                 "kind": _KINDS.get(fields.get("ContainerBlueprint:container_kind")),
                 "contents": c if isinstance(c, list) else [c],
-                "active_tab": fields.get("ContainerBlueprint:active_tab")}
+                "active_tab": fields.get("ContainerBlueprint:active_tab"),
+            }
     root = ents.get("/viewport", {}).get("ViewportBlueprint:root_container") or ""
     if isinstance(root, list) and len(root) == 16:  # a UUID's bytes
         root = str(uuid.UUID(bytes=bytes(root)))
@@ -165,5 +212,10 @@ def read_blueprint(path) -> dict:
             walk(child)
 
     walk(f"container/{root}")
-    return {"views": views, "containers": containers, "root": root, "panels": panels,
-            "order": order}
+    return {
+        "views": views,
+        "containers": containers,
+        "root": root,
+        "panels": panels,
+        "order": order,
+    }

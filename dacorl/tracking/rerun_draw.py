@@ -40,8 +40,9 @@ class Heatmaps:
     all: the range of the returns so far. Whole images, one entity each: a chunk per image
     block costs more in schema than its data."""
 
-    def __init__(self, rec: rr.RecordingStream, tests_per_period: int | None,
-                 num_tasks: int | None):
+    def __init__(
+        self, rec: rr.RecordingStream, tests_per_period: int | None, num_tasks: int | None
+    ):
         self.rec, self.tpp, self.num_tasks = rec, tests_per_period, num_tasks
         # one period per unit of x: the tasks x tests heatmap is as wide as the transfer matrix
         self._scale = [1.0 / tests_per_period if tests_per_period else 1.0, 1.0, 1.0]
@@ -70,27 +71,38 @@ class Heatmaps:
         if it != ipt:
             return
         self._transfer.append(returns)  # the period's last test
-        self.rec.log("test/transfer/matrix", rr.Transform3D(translation=[float(self._p0), 0, 0]),
-                     self._depth(np.stack(self._transfer, axis=1)))
+        self.rec.log(
+            "test/transfer/matrix",
+            rr.Transform3D(translation=[float(self._p0), 0, 0]),
+            self._depth(np.stack(self._transfer, axis=1)),
+        )
         if (p + 1) % HEAT_EVERY == 0 or (self.num_tasks and p + 1 >= self.num_tasks):
             self.heatmap()
         n = len(returns)
         if len(self._transfer) == 1:  # R_i(i): each task's own period
-            self.rec.log("test/transfer/diagonal", rr.LineStrips2D(
-                [[[0, 0], [n, n]]], radii=0.04, colors=[255, 255, 255]), static=True)
+            self.rec.log(
+                "test/transfer/diagonal",
+                rr.LineStrips2D([[[0, 0], [n, n]]], radii=0.04, colors=[255, 255, 255]),
+                static=True,
+            )
 
     def _depth(self, a: np.ndarray) -> rr.DepthImage:
         pad = 0.02 * (self._hi - self._lo) or 1.0
-        return rr.DepthImage(a.astype(np.float16), meter=1.0, colormap=HEAT_COLORMAP,
-                             depth_range=(self._lo - pad, self._hi + pad))
+        return rr.DepthImage(
+            a.astype(np.float16),
+            meter=1.0,
+            colormap=HEAT_COLORMAP,
+            depth_range=(self._lo - pad, self._hi + pad),
+        )
 
     def heatmap(self) -> None:
         """Log the tasks x tests images of every test so far (if there is anything new)."""
         if not self._cols or len(self._cols) == self._shown:
             return
         self._shown = len(self._cols)
-        at = rr.Transform3D(translation=[float(self._x0 or 0) * self._scale[0], 0, 0],
-                            scale=self._scale)
+        at = rr.Transform3D(
+            translation=[float(self._x0 or 0) * self._scale[0], 0, 0], scale=self._scale
+        )
         self.rec.log("test/heatmap/returns", at, self._depth(np.stack(self._cols, axis=1)))
         keys = np.stack(self._keys, axis=1)
         if keys.max(initial=0) < 256:
@@ -128,20 +140,35 @@ class Contexts:
         n = len(post)
         names = [f"c{i}" for i in range(n - 1)] + ["new"]
         # a value only where there is one to read: seven bars share a small view
-        labels = [f"{c}: {v:.2f}" if v >= 0.005 or i == z else c
-                  for i, (c, v) in enumerate(zip(names, post, strict=True))]
+        labels = [
+            f"{c}: {v:.2f}" if v >= 0.005 or i == z else c
+            for i, (c, v) in enumerate(zip(names, post, strict=True))
+        ]
         if 0 <= z < n:  # a new context is numbered K_before: the last bar
             labels[z] += " (chosen)"
         colours = [context_colour(i) for i in range(n - 1)] + [NEW_COLOUR]
         strips, cols = bars(post)
-        self.rec.log("context/posterior/bars", rr.LineStrips2D(
-            strips, radii=BAR_STROKE, colors=[colours[i] for i in cols]))
-        self.rec.log("context/posterior/labels", rr.Points2D(
-            up([[i, min(1.0, v) + 0.1] for i, v in enumerate(post)]), radii=0.0,
-            labels=labels, colors=colours))
-        self.rec.log("context/posterior/scale", rr.LineStrips2D(
-            [[[-0.6, 0], [n - 0.4, 0]], [[-0.6, -1], [n - 0.4, -1]]], radii=0.005,
-            colors=[150, 150, 150]))
+        self.rec.log(
+            "context/posterior/bars",
+            rr.LineStrips2D(strips, radii=BAR_STROKE, colors=[colours[i] for i in cols]),
+        )
+        self.rec.log(
+            "context/posterior/labels",
+            rr.Points2D(
+                up([[i, min(1.0, v) + 0.1] for i, v in enumerate(post)]),
+                radii=0.0,
+                labels=labels,
+                colors=colours,
+            ),
+        )
+        self.rec.log(
+            "context/posterior/scale",
+            rr.LineStrips2D(
+                [[[-0.6, 0], [n - 0.4, 0]], [[-0.6, -1], [n - 0.4, -1]]],
+                radii=0.005,
+                colors=[150, 150, 150],
+            ),
+        )
 
     def _legend(self) -> None:
         ks = sorted(set(self.assigned))
@@ -150,11 +177,11 @@ class Contexts:
             mine = [t for t, a in zip(self.truth, self.assigned, strict=False) if a == c]
             n = self.assigned.count(c)
             vals, counts = np.unique(mine, return_counts=True) if mine else ([], [])
-            truth = ", ".join(f"{v}x{m}" if len(vals) > 1 else f"{v}"
-                              for v, m in sorted(zip(vals, counts, strict=True),
-                                                 key=lambda t: -t[1]))
-            labels.append(f"c{c}: {n} task{'s' * (n != 1)}" + (f", true {truth}" if mine
-                                                                 else ""))
+            truth = ", ".join(
+                f"{v}x{m}" if len(vals) > 1 else f"{v}"
+                for v, m in sorted(zip(vals, counts, strict=True), key=lambda t: -t[1])
+            )
+            labels.append(f"c{c}: {n} task{'s' * (n != 1)}" + (f", true {truth}" if mine else ""))
         # labels only: each is drawn on its context's colour
         pos = np.array([[0.0, float(i)] for i in range(len(ks))])
         self.rec.log("context/legend", rr.Points2D(pos, class_ids=ks, radii=0.0, labels=labels))
@@ -186,18 +213,37 @@ class Contexts:
         span = float(np.ptp(pos, axis=0).max()) if len(pos) > 1 else 1.0
         rad = 0.012 * (span or 1.0)
         first = len(self.truth) - len(ctx)
-        truth = [self.truth[first + i] if 0 <= first + i < len(self.truth) else None
-                 for i in range(len(ctx))]
-        self.rec.log("context/map/tasks", rr.Points2D(
-            up(pos), class_ids=ctx, radii=rad, show_labels=False,
-            labels=[f"T{i}: c{c}" + ("" if t is None else f" (true {t})")
-                    for i, (c, t) in enumerate(zip(ctx, truth, strict=True))]))
-        self.rec.log("context/map/current", rr.Points2D(
-            up(pos[-1:]), class_ids=ctx[-1:], radii=2.5 * rad, labels=[f"period {p}"]))
+        truth = [
+            self.truth[first + i] if 0 <= first + i < len(self.truth) else None
+            for i in range(len(ctx))
+        ]
+        self.rec.log(
+            "context/map/tasks",
+            rr.Points2D(
+                up(pos),
+                class_ids=ctx,
+                radii=rad,
+                show_labels=False,
+                labels=[
+                    f"T{i}: c{c}" + ("" if t is None else f" (true {t})")
+                    for i, (c, t) in enumerate(zip(ctx, truth, strict=True))
+                ],
+            ),
+        )
+        self.rec.log(
+            "context/map/current",
+            rr.Points2D(up(pos[-1:]), class_ids=ctx[-1:], radii=2.5 * rad, labels=[f"period {p}"]),
+        )
         if cpos is not None:
-            self.rec.log("context/map/centroids", rr.Points2D(
-                up(cpos), class_ids=cents_ids, radii=1.6 * rad,
-                labels=[f"c{k}" for k in cents_ids]))
+            self.rec.log(
+                "context/map/centroids",
+                rr.Points2D(
+                    up(cpos),
+                    class_ids=cents_ids,
+                    radii=1.6 * rad,
+                    labels=[f"c{k}" for k in cents_ids],
+                ),
+            )
 
 
 class Behaviour:
@@ -209,8 +255,9 @@ class Behaviour:
     ``qpos`` are rendered as video (``video``: the ``tracking.video`` settings) and
     :meth:`close` frees the renderer."""
 
-    def __init__(self, rec: rr.RecordingStream, nav_type: int, root: str = "behaviour",
-                 video: Any = None):
+    def __init__(
+        self, rec: rr.RecordingStream, nav_type: int, root: str = "behaviour", video: Any = None
+    ):
         from dacorl.envs.navigation import NavigationFamily
 
         self.rec, self.nav_type, self.root = rec, nav_type, root
@@ -222,9 +269,15 @@ class Behaviour:
             return
         family = NavigationFamily(nav_type)
         self.start, self.param_dim = np.asarray(family.start, dtype=float), family.param_dim
-        self.rec.log(f"{root}/area", rr.LineStrips2D(
-            [up([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]])],
-            radii=0.003, colors=[150, 150, 150]), static=True)
+        self.rec.log(
+            f"{root}/area",
+            rr.LineStrips2D(
+                [up([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]])],
+                radii=0.003,
+                colors=[150, 150, 150],
+            ),
+            static=True,
+        )
 
     def period_start(self, params, p: int) -> None:
         from dacorl.envs.navigation import PUDDLE_RADII, split_params
@@ -233,20 +286,32 @@ class Behaviour:
             return
         goals, centres = split_params(self.nav_type, np.asarray(params, dtype=float))
         self.rec.log(f"{self.root}/paths", rr.Clear(recursive=True))  # the last period's
-        self._scene(goals[0], None if centres is None else
-                    np.column_stack([centres[0], PUDDLE_RADII]), p)
+        self._scene(
+            goals[0], None if centres is None else np.column_stack([centres[0], PUDDLE_RADII]), p
+        )
 
     def _scene(self, goal, puddles, p: int) -> None:
         log = self.rec.log
-        log(f"{self.root}/start", rr.Points2D(up(self.start), radii=0.015, colors=[90, 90, 90],
-                                           labels=["start"]))
-        log(f"{self.root}/goal", rr.Points2D(up(goal), radii=0.025, colors=[230, 50, 50],
-                                          labels=[f"goal (task {p})"]))
+        log(
+            f"{self.root}/start",
+            rr.Points2D(up(self.start), radii=0.015, colors=[90, 90, 90], labels=["start"]),
+        )
+        log(
+            f"{self.root}/goal",
+            rr.Points2D(up(goal), radii=0.025, colors=[230, 50, 50], labels=[f"goal (task {p})"]),
+        )
         if puddles is not None and len(puddles):
             pu = np.asarray(puddles, dtype=float).reshape(-1, 3)
-            log(f"{self.root}/puddles", rr.Points2D(
-                up(pu[:, :2]), radii=pu[:, 2], colors=[150, 190, 235],
-                labels=["puddle"] * len(pu), show_labels=False))
+            log(
+                f"{self.root}/puddles",
+                rr.Points2D(
+                    up(pu[:, :2]),
+                    radii=pu[:, 2],
+                    colors=[150, 190, 235],
+                    labels=["puddle"] * len(pu),
+                    show_labels=False,
+                ),
+            )
         else:
             log(f"{self.root}/puddles", rr.Clear(recursive=False))
 
@@ -266,14 +331,29 @@ class Behaviour:
         if keys is None:
             keys = [int(r.get("policy_key", 0))] * len(paths)
         rets = list(r.get("returns") or [])
-        labels = [f"head c{int(k)}" + (f": return {rets[i]:.1f}" if i < len(rets) else "")
-                  for i, k in enumerate(keys)]
-        self.rec.log(f"{self.root}/paths", rr.LineStrips2D(
-            [up(q) for q in paths], radii=0.004, class_ids=[int(k) for k in keys],
-            labels=labels, show_labels=False))
-        self.rec.log(f"{self.root}/paths/ends", rr.Points2D(
-            up(np.stack([q[-1] for q in paths])), radii=0.008,
-            class_ids=[int(k) for k in keys], show_labels=False))
+        labels = [
+            f"head c{int(k)}" + (f": return {rets[i]:.1f}" if i < len(rets) else "")
+            for i, k in enumerate(keys)
+        ]
+        self.rec.log(
+            f"{self.root}/paths",
+            rr.LineStrips2D(
+                [up(q) for q in paths],
+                radii=0.004,
+                class_ids=[int(k) for k in keys],
+                labels=labels,
+                show_labels=False,
+            ),
+        )
+        self.rec.log(
+            f"{self.root}/paths/ends",
+            rr.Points2D(
+                up(np.stack([q[-1] for q in paths])),
+                radii=0.008,
+                class_ids=[int(k) for k in keys],
+                show_labels=False,
+            ),
+        )
 
     def close(self) -> None:
         if self.video is not None:

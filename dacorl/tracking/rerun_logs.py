@@ -10,8 +10,13 @@ from typing import Any
 
 import rerun as rr
 
-_LEVELS = {"WARNING": "WARN", "CRITICAL": "CRITICAL", "ERROR": "ERROR", "INFO": "INFO",
-           "DEBUG": "DEBUG"}
+_LEVELS = {
+    "WARNING": "WARN",
+    "CRITICAL": "CRITICAL",
+    "ERROR": "ERROR",
+    "INFO": "INFO",
+    "DEBUG": "DEBUG",
+}
 
 
 def flatten(d: Any, prefix: str = "") -> dict[str, Any]:
@@ -41,8 +46,11 @@ class LogHandler(logging.Handler):
         try:
             s = self.sink
             s._set_time(s._gi, time.time_ns())
-            s.rec.log(f"logs/{record.name.replace('.', '/')}",
-                      rr.TextLog(record.getMessage(),
-                                 level=_LEVELS.get(record.levelname, record.levelname)))
+            s.rec.log(
+                f"logs/{record.name.replace('.', '/')}",
+                rr.TextLog(
+                    record.getMessage(), level=_LEVELS.get(record.levelname, record.levelname)
+                ),
+            )
         except Exception:  # noqa: BLE001 - logging must never take the run down
             self.handleError(record)

@@ -73,11 +73,22 @@ class RerunSink(Sink):
     turns on the behaviour view, as ``video`` (MuJoCo: ``tracking.video``, if enabled) does;
     ``compact``: compact the file when the sink closes."""
 
-    def __init__(self, path: str | os.PathLike, *, name: str, iterations_per_task: int,
-                 properties: dict[str, Any] | None = None, map_space: str = "feature",
-                 spawn: bool = False, logger: logging.Logger | None = log,
-                 num_tasks: int | None = None, eval_every: int | None = None,
-                 nav_type: int | None = None, compact: bool = True, video: VideoLike = None):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        name: str,
+        iterations_per_task: int,
+        properties: dict[str, Any] | None = None,
+        map_space: str = "feature",
+        spawn: bool = False,
+        logger: logging.Logger | None = log,
+        num_tasks: int | None = None,
+        eval_every: int | None = None,
+        nav_type: int | None = None,
+        compact: bool = True,
+        video: VideoLike = None,
+    ):
         self.path = Path(path)
         self.ipt = int(iterations_per_task)
         self.map_space = map_space  # "feature": PCA of features; "task_params": the goals
@@ -86,11 +97,18 @@ class RerunSink(Sink):
         live = spawn and _has_display()
         batcher = None if live else rr.ChunkBatcherConfig(**FILE_BATCHER)
         self.rec = rr.RecordingStream(APPLICATION_ID, batcher_config=batcher)
-        title = ("Contexts: task goals" if map_space == "task_params"
-                 else "Contexts: features (PC1, PC2)")
+        title = (
+            "Contexts: task goals"
+            if map_space == "task_params"
+            else "Contexts: features (PC1, PC2)"
+        )
         video = enabled_video(video) if nav_type is None else None
-        self._open(run_blueprint(title, num_tasks=num_tasks, behaviour=nav_type is not None,
-                                 video=video is not None), spawn)
+        self._open(
+            run_blueprint(
+                title, num_tasks=num_tasks, behaviour=nav_type is not None, video=video is not None
+            ),
+            spawn,
+        )
         # our own timelines only: log_tick/log_time would duplicate wall_time in every row
         self.rec.set_log_tick_enabled(False)
         self.rec.set_log_time_enabled(False)
@@ -105,12 +123,21 @@ class RerunSink(Sink):
         self._closed = False
         self._heat = Heatmaps(self.rec, tpp, num_tasks)
         self._ctx = Contexts(self.rec, map_space)
-        self._behaviour = (Behaviour(self.rec, nav_type) if nav_type is not None else
-                           Behaviour(self.rec, 0, video=video) if video is not None else None)
+        self._behaviour = (
+            Behaviour(self.rec, nav_type)
+            if nav_type is not None
+            else Behaviour(self.rec, 0, video=video)
+            if video is not None
+            else None
+        )
         self._set_time(0, time.time_ns())
-        self.rec.log("run/summary", rr.TextDocument(
-            f"**{name}**: running. The summary appears here when the run finishes.",
-            media_type="text/markdown"))
+        self.rec.log(
+            "run/summary",
+            rr.TextDocument(
+                f"**{name}**: running. The summary appears here when the run finishes.",
+                media_type="text/markdown",
+            ),
+        )
         self._logger = logger
         self._handler = LogHandler(self)
         if logger is not None:
@@ -128,37 +155,52 @@ class RerunSink(Sink):
         nav = cfg.env.get("family") == "navigation"
         nav1 = nav and cfg.env.get("nav_type") == 1
         tasks = cfg.get("tasks")
-        return cls(path, name=f"{cfg.env.name} {cfg.method.name} seed{cfg.seed}",
-                   iterations_per_task=cfg.protocol.iterations_per_task, properties=props,
-                   map_space="task_params" if nav1 else "feature",
-                   spawn=bool(cfg.tracking.get("rerun_spawn", False)),
-                   num_tasks=int(tasks.num_tasks) if tasks is not None else None,
-                   eval_every=int(cfg.protocol.eval_every),
-                   nav_type=int(cfg.env.nav_type) if nav else None,
-                   compact=bool(cfg.tracking.get("rerun_compact", True)),
-                   video=cfg.tracking.get("video") if cfg.env.get("family") == "locomotion"
-                   else None)
+        return cls(
+            path,
+            name=f"{cfg.env.name} {cfg.method.name} seed{cfg.seed}",
+            iterations_per_task=cfg.protocol.iterations_per_task,
+            properties=props,
+            map_space="task_params" if nav1 else "feature",
+            spawn=bool(cfg.tracking.get("rerun_spawn", False)),
+            num_tasks=int(tasks.num_tasks) if tasks is not None else None,
+            eval_every=int(cfg.protocol.eval_every),
+            nav_type=int(cfg.env.nav_type) if nav else None,
+            compact=bool(cfg.tracking.get("rerun_compact", True)),
+            video=cfg.tracking.get("video") if cfg.env.get("family") == "locomotion" else None,
+        )
 
     def _open(self, blueprint: rrb.Blueprint, spawn: bool) -> None:
         self._live = False
         if spawn:
             if not _has_display():
-                log.warning("tracking.rerun_spawn: no display here; writing %s only (open it "
-                            "later with `rerun %s`)", self.path, self.path)
+                log.warning(
+                    "tracking.rerun_spawn: no display here; writing %s only (open it "
+                    "later with `rerun %s`)",
+                    self.path,
+                    self.path,
+                )
             else:
                 try:
-                    rr.spawn(port=VIEWER_PORT, connect=False, recording=self.rec,
-                             executable_path=rerun_cli())
+                    rr.spawn(
+                        port=VIEWER_PORT,
+                        connect=False,
+                        recording=self.rec,
+                        executable_path=rerun_cli(),
+                    )
                     # file and viewer both: the file stays the record of the run
                     self.rec.set_sinks(
                         rr.FileSink(self.path),
                         rr.GrpcSink(f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy"),
-                        default_blueprint=blueprint)
+                        default_blueprint=blueprint,
+                    )
                     self._live = True
                     return
                 except Exception as e:  # noqa: BLE001 - no viewer must not stop a run
-                    log.warning("tracking.rerun_spawn: could not start a viewer (%s); writing "
-                                "%s only", e, self.path)
+                    log.warning(
+                        "tracking.rerun_spawn: could not start a viewer (%s); writing %s only",
+                        e,
+                        self.path,
+                    )
         self.rec.save(self.path, default_blueprint=blueprint)
 
     def _set_time(self, gi: int, time_ns: int) -> None:
@@ -175,9 +217,11 @@ class RerunSink(Sink):
         elif name == "tasks" and self.map_space == "task_params" and "params" in data:
             p = np.asarray(json.loads(data["params"]), dtype=float)
             if p.ndim == 2 and p.shape[1] == 2:
-                self.rec.log("context/map/all_tasks",
-                             rr.Points2D(up(p), radii=0.006, colors=[160, 160, 160, 120]),
-                             static=True)
+                self.rec.log(
+                    "context/map/all_tasks",
+                    rr.Points2D(up(p), radii=0.006, colors=[160, 160, 160, 120]),
+                    static=True,
+                )
         else:
             self.rec.send_property(name, rr.AnyValues(**{k: str(v) for k, v in data.items()}))
 
@@ -218,10 +262,13 @@ class RerunSink(Sink):
     def _send_train(self) -> None:
         for path, (its, ts, vals) in self._train_cols.items():
             self.rec.send_columns(
-                path, indexes=[rr.TimeColumn("iteration", sequence=its),
-                               rr.TimeColumn("wall_time",
-                                             timestamp=np.array(ts, dtype="datetime64[ns]"))],
-                columns=rr.Scalars.columns(scalars=vals))
+                path,
+                indexes=[
+                    rr.TimeColumn("iteration", sequence=its),
+                    rr.TimeColumn("wall_time", timestamp=np.array(ts, dtype="datetime64[ns]")),
+                ],
+                columns=rr.Scalars.columns(scalars=vals),
+            )
         self._train_cols = {}
 
     def _test(self, r: dict, time_ns: int) -> None:
@@ -270,15 +317,29 @@ class RerunSink(Sink):
         def fmt(v):
             return f"{v:.4g}" if isinstance(v, float) else str(v)
 
-        keys = ("env", "method", "seed", "protocol", "R_bar_ave", "forgetting",
-                "initial_performance", "generalization", "num_contexts", "ari", "iterations",
-                "env_steps", "wall_time_s")
+        keys = (
+            "env",
+            "method",
+            "seed",
+            "protocol",
+            "R_bar_ave",
+            "forgetting",
+            "initial_performance",
+            "generalization",
+            "num_contexts",
+            "ari",
+            "iterations",
+            "env_steps",
+            "wall_time_s",
+        )
         rows = "\n".join(f"| {k} | {fmt(s[k])} |" for k in keys if k in s)
-        self.rec.log("run/summary",
-                     rr.TextDocument(f"| key | value |\n|---|---|\n{rows}\n",
-                                     media_type="text/markdown"))
-        self._event(f"run finished: R_bar_ave {fmt(s.get('R_bar_ave'))}, "
-                    f"K_T {s.get('num_contexts')}")
+        self.rec.log(
+            "run/summary",
+            rr.TextDocument(f"| key | value |\n|---|---|\n{rows}\n", media_type="text/markdown"),
+        )
+        self._event(
+            f"run finished: R_bar_ave {fmt(s.get('R_bar_ave'))}, K_T {s.get('num_contexts')}"
+        )
 
     def flush(self) -> None:
         self._send_train()
@@ -293,8 +354,12 @@ class RerunSink(Sink):
         except RuntimeError as e:
             if self._viewer_ok:
                 self._viewer_ok = False
-                log.warning("rerun viewer unreachable (%s); still writing %s, no longer "
-                            "waiting for the viewer", e, self.path)
+                log.warning(
+                    "rerun viewer unreachable (%s); still writing %s, no longer "
+                    "waiting for the viewer",
+                    e,
+                    self.path,
+                )
 
     def close(self) -> None:
         if self._closed:

@@ -15,10 +15,28 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 #: matplotlib's tab10, then tab20's light shades: well apart for the first contexts
-_BASE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-         (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
-         (174, 199, 232), (255, 187, 120), (152, 223, 138), (255, 152, 150), (197, 176, 213),
-         (196, 156, 148), (247, 182, 210), (199, 199, 199), (219, 219, 141), (158, 218, 229)]
+_BASE = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+    (174, 199, 232),
+    (255, 187, 120),
+    (152, 223, 138),
+    (255, 152, 150),
+    (197, 176, 213),
+    (196, 156, 148),
+    (247, 182, 210),
+    (199, 199, 199),
+    (219, 219, 141),
+    (158, 218, 229),
+]
 NEW_COLOUR = (160, 160, 160)  # the posterior's "new context" option
 ANNOTATED = 64  # class ids named in the annotation context up front (more when K grows)
 
@@ -34,28 +52,40 @@ def context_colour(k: int) -> tuple[int, int, int]:
 
 def context_annotation(n: int = ANNOTATED) -> rr.AnnotationContext:
     """Class id k -> label ``c{k}`` and its colour, for every entity under the root."""
-    return rr.AnnotationContext([
-        rr.ClassDescription(info=rr.AnnotationInfo(id=k, label=f"c{k}", color=context_colour(k)))
-        for k in range(n)])
+    return rr.AnnotationContext(
+        [
+            rr.ClassDescription(
+                info=rr.AnnotationInfo(id=k, label=f"c{k}", color=context_colour(k))
+            )
+            for k in range(n)
+        ]
+    )
 
 
 def whole_run() -> dict:
     """TimeSeriesView keywords: the x axis spans the whole run, not a window at the cursor."""
-    rng = rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
-                       end=rrb.TimeRangeBoundary.infinite())
+    rng = rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
     return {"axis_x": rrb.TimeAxis(view_range=rng)}
 
 
-def series(name: str, origin: str, contents: Sequence[str] | str | None = None,
-           legend: bool = True, y_range: tuple[float, float] | None = None
-           ) -> rrb.TimeSeriesView:
+def series(
+    name: str,
+    origin: str,
+    contents: Sequence[str] | str | None = None,
+    legend: bool = True,
+    y_range: tuple[float, float] | None = None,
+) -> rrb.TimeSeriesView:
     """A time series view over the whole run, its legend in the bottom right corner."""
     kw = whole_run()
     if y_range is not None:
         kw["axis_y"] = rrb.ScalarAxis(range=y_range)
     return rrb.TimeSeriesView(
-        name=name, origin=origin, contents=contents if contents is not None else "$origin/**",
-        plot_legend=rrb.PlotLegend("RightBottom", visible=legend), **kw)
+        name=name,
+        origin=origin,
+        contents=contents if contents is not None else "$origin/**",
+        plot_legend=rrb.PlotLegend("RightBottom", visible=legend),
+        **kw,
+    )
 
 
 BAR_WIDTH = 0.8  # bars stand one unit apart

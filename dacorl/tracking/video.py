@@ -92,8 +92,9 @@ class EpisodeVideo:
     renderer (an OpenGL context) is made at the first record and freed by :meth:`close`; if
     it cannot be made (no EGL here), a warning says so once and no video is logged."""
 
-    def __init__(self, rec: rr.RecordingStream, root: str = "behaviour",
-                 settings: VideoConfig | None = None):
+    def __init__(
+        self, rec: rr.RecordingStream, root: str = "behaviour", settings: VideoConfig | None = None
+    ):
         self.rec, self.root, self.entity = rec, root, f"{root}/video"
         self.s = settings or VideoConfig()
         self._renderer = None
@@ -111,14 +112,21 @@ class EpisodeVideo:
             self._renderer = StateRenderer(env, self.s.width, self.s.height)
         except Exception as e:  # noqa: BLE001 - no OpenGL must not stop a run
             self._failed = True
-            log.warning("tracking.video: cannot render %s off screen (%s: %s); no video in "
-                        "the recording (MUJOCO_GL=egl or osmesa needs libEGL / libOSMesa)",
-                        env, type(e).__name__, e)
+            log.warning(
+                "tracking.video: cannot render %s off screen (%s: %s); no video in "
+                "the recording (MUJOCO_GL=egl or osmesa needs libEGL / libOSMesa)",
+                env,
+                type(e).__name__,
+                e,
+            )
             return None
         self._env = env
         w, h = self.s.width, self.s.height
-        self.rec.log(self.entity, rr.Transform3D(translation=[-0.5, -0.5 * h / w, 0],
-                                                 scale=1.0 / w), static=True)
+        self.rec.log(
+            self.entity,
+            rr.Transform3D(translation=[-0.5, -0.5 * h / w, 0], scale=1.0 / w),
+            static=True,
+        )
         return self._renderer
 
     def log(self, r: dict, time_ns: int | None = None) -> dict | None:
@@ -135,8 +143,12 @@ class EpisodeVideo:
         keep = within_budget(blobs, self.s.max_kb * 1000)
         idx, blobs = idx[keep], [blobs[i] for i in keep]
         self._send(r, idx, blobs, time_ns)
-        done = {"period": int(r.get("period", 0)), "frames": len(blobs),
-                "bytes": sum(map(len, blobs)), "seconds": time.perf_counter() - t0}
+        done = {
+            "period": int(r.get("period", 0)),
+            "frames": len(blobs),
+            "bytes": sum(map(len, blobs)),
+            "seconds": time.perf_counter() - t0,
+        }
         self.logged.append(done)
         return done
 
@@ -148,25 +160,37 @@ class EpisodeVideo:
         times = slot * p + idx * dt
 
         def indexes(k: int, t: np.ndarray) -> list:
-            cols = [rr.TimeColumn("iteration", sequence=[int(r.get("global_iteration", 0))] * k),
-                    rr.TimeColumn(TIMELINE, duration=t)]
+            cols = [
+                rr.TimeColumn("iteration", sequence=[int(r.get("global_iteration", 0))] * k),
+                rr.TimeColumn(TIMELINE, duration=t),
+            ]
             if time_ns is not None:
-                cols.append(rr.TimeColumn("wall_time", timestamp=np.full(
-                    k, int(time_ns), dtype="datetime64[ns]")))
+                cols.append(
+                    rr.TimeColumn(
+                        "wall_time", timestamp=np.full(k, int(time_ns), dtype="datetime64[ns]")
+                    )
+                )
             return cols
 
-        self.rec.send_columns(self.entity, indexes=indexes(n, times),
-                              columns=rr.EncodedImage.columns(blob=blobs,
-                                                              media_type=["image/jpeg"] * n))
+        self.rec.send_columns(
+            self.entity,
+            indexes=indexes(n, times),
+            columns=rr.EncodedImage.columns(blob=blobs, media_type=["image/jpeg"] * n),
+        )
         keys, rets = r.get("policy_keys") or [0], r.get("returns") or [float("nan")]
-        label = (f"period {p}: v_g {float(r.get('target_velocity', math.nan)):.2f}, "
-                 f"c{int(keys[0])}, return {float(rets[0]):.1f}, {int(r.get('steps', 0))} "
-                 "steps")
+        label = (
+            f"period {p}: v_g {float(r.get('target_velocity', math.nan)):.2f}, "
+            f"c{int(keys[0])}, return {float(rets[0]):.1f}, {int(r.get('steps', 0))} "
+            "steps"
+        )
         y = -0.5 * self.s.height / self.s.width - 0.06  # centred above the frames
-        self.rec.send_columns(f"{self.root}/caption", indexes=indexes(1, times[:1]),
-                              columns=rr.Points2D.columns(positions=[[0.0, y]], radii=[0.0],
-                                                          labels=[label],
-                                                          colors=[[80, 80, 80]]))
+        self.rec.send_columns(
+            f"{self.root}/caption",
+            indexes=indexes(1, times[:1]),
+            columns=rr.Points2D.columns(
+                positions=[[0.0, y]], radii=[0.0], labels=[label], colors=[[80, 80, 80]]
+            ),
+        )
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -10,8 +10,9 @@ from analysis import aggregate as agg
 from analysis.select import Context
 
 NAV = ("navigation_type1", "navigation_type2", "navigation_type3")
-DEFAULTS = {e: {"context": {"alpha": 0.5, "sigma": 0.1}, "tasks": {"seed": 0, "num_tasks": 50}}
-            for e in NAV}
+DEFAULTS = {
+    e: {"context": {"alpha": 0.5, "sigma": 0.1}, "tasks": {"seed": 0, "num_tasks": 50}} for e in NAV
+}
 
 
 def _ctx(level: dict[str, float], seeds=range(5), skip=()):
@@ -22,10 +23,21 @@ def _ctx(level: dict[str, float], seeds=range(5), skip=()):
             if (m, e) in skip:
                 continue
             for s in seeds:
-                rows.append({"path": f"{e}/{m}/{s}", "env": e, "method": m, "seed": s,
-                             "tasks_seed": 0, "protocol": "paper", "head_init": "nearest_head",
-                             "alpha": 0.5, "partial": False, "num_tasks": 50,
-                             "R_bar_ave": -10.0 * (e_i + 1) + mu + rng.normal(0, 0.3)})
+                rows.append(
+                    {
+                        "path": f"{e}/{m}/{s}",
+                        "env": e,
+                        "method": m,
+                        "seed": s,
+                        "tasks_seed": 0,
+                        "protocol": "paper",
+                        "head_init": "nearest_head",
+                        "alpha": 0.5,
+                        "partial": False,
+                        "num_tasks": 50,
+                        "R_bar_ave": -10.0 * (e_i + 1) + mu + rng.normal(0, 0.3),
+                    }
+                )
     return Context(runs=pd.DataFrame(rows), defaults=DEFAULTS, intervals={})
 
 
@@ -59,8 +71,7 @@ def test_scores_are_scaled_by_the_methods_not_told_the_labels():
 
 
 def test_a_method_without_runs_on_an_env_is_left_out_and_the_bootstrap_is_repeatable():
-    ctx = _ctx({"naive": 0.0, "cdkd": 4.0, "dacorl": 8.0},
-               skip={("cdkd", "navigation_type2")})
+    ctx = _ctx({"naive": 0.0, "cdkd": 4.0, "dacorl": 8.0}, skip={("cdkd", "navigation_type2")})
     state = np.random.get_state()
     one = agg.family(ctx, "navigation", "Navigation", NAV, reps=200)
     two = agg.family(ctx, "navigation", "Navigation", NAV, reps=200)
@@ -74,9 +85,24 @@ def test_a_method_without_runs_on_an_env_is_left_out_and_the_bootstrap_is_repeat
 
 
 def test_no_runs_no_aggregate():
-    ctx = Context(runs=pd.DataFrame(columns=["path", "env", "method", "seed", "tasks_seed",
-                                             "protocol", "head_init", "alpha", "partial",
-                                             "R_bar_ave"]), defaults=DEFAULTS, intervals={})
+    ctx = Context(
+        runs=pd.DataFrame(
+            columns=[
+                "path",
+                "env",
+                "method",
+                "seed",
+                "tasks_seed",
+                "protocol",
+                "head_init",
+                "alpha",
+                "partial",
+                "R_bar_ave",
+            ]
+        ),
+        defaults=DEFAULTS,
+        intervals={},
+    )
     fam = agg.family(ctx, "navigation", "Navigation", NAV, reps=50)
     assert not fam.scores and set(fam.left_out.values()) == {"no runs"}
     assert "no runs" in agg.to_markdown([fam])

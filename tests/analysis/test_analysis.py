@@ -28,18 +28,33 @@ PARTIAL = "table1_navigation/smoke/navigation_type1/dacorl/seed2"
 
 # experiment -> (swept key -> values, runs)
 EXPERIMENTS = {
-    "table1_navigation": ({"env": "navigation_type1,navigation_type2,navigation_type3",
-                           "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
-                           "seed": "0,1,2,3,4"}, 90),
-    "table2_mujoco": ({"env": "hopper,halfcheetah,ant",
-                       "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
-                       "seed": "0,1,2,3,4"}, 90),
+    "table1_navigation": (
+        {
+            "env": "navigation_type1,navigation_type2,navigation_type3",
+            "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
+            "seed": "0,1,2,3,4",
+        },
+        90,
+    ),
+    "table2_mujoco": (
+        {
+            "env": "hopper,halfcheetah,ant",
+            "method": "naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle",
+            "seed": "0,1,2,3,4",
+        },
+        90,
+    ),
     "table3_contexts_type1": (None, 40),
     "table3_contexts_type2": (None, 40),
     "table3_contexts_type3": (None, 40),
-    "fig7_head_init": ({"env": "navigation_type1,navigation_type2,navigation_type3",
-                        "head_init": "random,random_head,nearest_head", "seed": "0,1,2,3,4"},
-                       45),
+    "fig7_head_init": (
+        {
+            "env": "navigation_type1,navigation_type2,navigation_type3",
+            "head_init": "random,random_head,nearest_head",
+            "seed": "0,1,2,3,4",
+        },
+        45,
+    ),
     # the swept key (context.sigma or method.kd_lambda) is given on the command line
     "sensitivity_type1": ({"seed": "0,1"}, 2),
 }
@@ -54,8 +69,10 @@ def cache_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def tables_out(tmp_path_factory, cache_dir) -> Path:
     out = tmp_path_factory.mktemp("tables")
-    assert analysis_main(["tables", "--runs", str(RUNS), "--out", str(out),
-                          "--cache", str(cache_dir)]) == 0
+    assert (
+        analysis_main(["tables", "--runs", str(RUNS), "--out", str(out), "--cache", str(cache_dir)])
+        == 0
+    )
     return out
 
 
@@ -73,8 +90,10 @@ def _compose(overrides: list[str]):
 
 
 def _option_exists(key: str, value: str) -> bool:
-    return key not in ("env", "method", "head_init") or \
-        (REPO / "conf" / key / f"{value}.yaml").exists()
+    return (
+        key not in ("env", "method", "head_init")
+        or (REPO / "conf" / key / f"{value}.yaml").exists()
+    )
 
 
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
@@ -108,8 +127,9 @@ def test_experiment_config_sweeps_what_its_item_needs(name):
             if not all(_option_exists(k, x) for k, x in job.items()):
                 continue  # an env or method still being added
             jobs.add(tuple(sorted(job.items())))
-            c = _compose([f"+experiment={name}", "protocol=smoke",
-                          *[f"{k}={x}" for k, x in job.items()]])
+            c = _compose(
+                [f"+experiment={name}", "protocol=smoke", *[f"{k}={x}" for k, x in job.items()]]
+            )
             validate(c)
             sel = OmegaConf.select
             for k, x in job.items():
@@ -121,11 +141,24 @@ def test_experiment_config_sweeps_what_its_item_needs(name):
 
 
 def test_tiny_real_sweep_writes_where_the_analysis_looks(tmp_path):
-    cmd = [sys.executable, "launch/train.py", "-m", "+experiment=table1_navigation",
-           "protocol=smoke", "tasks.num_tasks=2", "tasks.num_unseen=2",
-           "protocol.iterations_per_task=2", "protocol.eval_every=1", "eval.episodes=1",
-           "eval.generalization_episodes=1", "progress=false", "env=navigation_type1",
-           "method=naive", "seed=0,1", f"hydra.sweep.dir={tmp_path}"]
+    cmd = [
+        sys.executable,
+        "launch/train.py",
+        "-m",
+        "+experiment=table1_navigation",
+        "protocol=smoke",
+        "tasks.num_tasks=2",
+        "tasks.num_unseen=2",
+        "protocol.iterations_per_task=2",
+        "protocol.eval_every=1",
+        "eval.episodes=1",
+        "eval.generalization_episodes=1",
+        "progress=false",
+        "env=navigation_type1",
+        "method=naive",
+        "seed=0,1",
+        f"hydra.sweep.dir={tmp_path}",
+    ]
     if "rerun" in _compose([]).tracking:
         cmd.append("tracking.rerun=false")  # a run.rrd is not needed here
     subprocess.run(cmd, cwd=REPO, check=True, capture_output=True)
@@ -156,9 +189,12 @@ def test_partial_run_is_read_up_to_its_cut_and_flagged():
     rs = load_runs(RUNS)
     row = rs.runs.set_index("path").loc[PARTIAL]
     assert row["partial"] and row["truncated"] and not row["finished"]
-    full = rs.runs.set_index("path").loc[PARTIAL.replace("seed2", "seed1").replace(
-        "table1_navigation/smoke/navigation_type1/dacorl", "fig7_head_init/smoke/"
-        "navigation_type1/nearest_head")]
+    full = rs.runs.set_index("path").loc[
+        PARTIAL.replace("seed2", "seed1").replace(
+            "table1_navigation/smoke/navigation_type1/dacorl",
+            "fig7_head_init/smoke/navigation_type1/nearest_head",
+        )
+    ]
     assert 0 < row["iterations_done"] < full["iterations_done"]
     assert np.isfinite(row["R_bar_ave"]) and math.isnan(row["generalization"])
     # duplicates (fig7's nearest_head = table1's DaCoRL runs) are counted once
@@ -193,8 +229,7 @@ def test_tables_match_the_golden_output(tables_out, cache_dir, tmp_path):
         assert (tables_out / name).read_text() == (GOLDEN / name).read_text(), name
     # from the warm cache: the very same bytes
     again = tmp_path / "again"
-    analysis_main(["tables", "--runs", str(RUNS), "--out", str(again), "--cache",
-                   str(cache_dir)])
+    analysis_main(["tables", "--runs", str(RUNS), "--out", str(again), "--cache", str(cache_dir)])
     for name in golden:
         assert (again / name).read_text() == (GOLDEN / name).read_text(), name
 
@@ -212,8 +247,12 @@ def test_cells_carry_seeds_ci_paper_values_and_flags(tables_out):
     assert cell["paper_mean"] == "-11.93" and cell["paper_std"] == "0.43"
     rs = load_runs(RUNS).runs
     default_alpha = compose_env_defaults(["navigation_type1"])["navigation_type1"]["context"]
-    sel = rs[(rs.env == "navigation_type1") & (rs.method == "dacorl")
-             & (rs.head_init == "nearest_head") & (rs.alpha == default_alpha["alpha"])]
+    sel = rs[
+        (rs.env == "navigation_type1")
+        & (rs.method == "dacorl")
+        & (rs.head_init == "nearest_head")
+        & (rs.alpha == default_alpha["alpha"])
+    ]
     assert float(cell["mean"]) == pytest.approx(sel["R_bar_ave"].mean(), rel=1e-5)
     assert float(cell["std"]) == pytest.approx(sel["R_bar_ave"].std(ddof=1), rel=1e-4)
     # the interval is the Student t interval of the mean (analysis/stats.py)
@@ -226,8 +265,10 @@ def test_cells_carry_seeds_ci_paper_values_and_flags(tables_out):
     assert "†" in md and PARTIAL in md and "-11.93 ± 0.43" in md
     # the best non-Oracle value of each column is bold, in Markdown and LaTeX
     for env in ("navigation_type1", "navigation_type2", "navigation_type3"):
-        best = max((r for (m, e), r in t1.items() if e == env and m != "oracle"),
-                   key=lambda r: float(r["mean"]))
+        best = max(
+            (r for (m, e), r in t1.items() if e == env and m != "oracle"),
+            key=lambda r: float(r["mean"]),
+        )
         assert f"**{best['ours']}**" in md.replace(" †", "")
     assert "\\toprule" in (tables_out / "table1.tex").read_text()
 
@@ -236,9 +277,10 @@ def test_missing_cells_are_shown_and_their_sweeps_listed(tables_out):
     t2 = _csv(tables_out / "table2.csv")
     assert all(r["n"] == "0" and r["ours"] == "missing" for r in t2.values())
     missing = (tables_out / "missing.txt").read_text()
-    assert ("python launch/train.py -m +experiment=table2_mujoco protocol=smoke "
-            "env=hopper,halfcheetah,ant method=naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle"
-            ) in missing
+    assert (
+        "python launch/train.py -m +experiment=table2_mujoco protocol=smoke "
+        "env=hopper,halfcheetah,ant method=naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle"
+    ) in missing
     assert "+experiment=table3_contexts_type1" in missing
     assert "*missing*" in (tables_out / "table2.md").read_text()
 
@@ -251,8 +293,7 @@ def test_table7_and_table3_agree_with_detection(tables_out, cache_dir):
     assert t7[("1", "navigation_type1", "0")]["paper_high"] == "0.005"
     for (k, env, seed), r in t7.items():  # every seed's range, as detection found it
         got = iv[env][seed].get(k)
-        assert ([float(r["alpha_low"]), float(r["alpha_high"])] if r["alpha_low"] else None) \
-            == got
+        assert ([float(r["alpha_low"]), float(r["alpha_high"])] if r["alpha_low"] else None) == got
         assert (got is None) == (r["width_decades"] == "")
     md = (tables_out / "table7.md").read_text()
     assert "decades" in md and "paper's grid" in md
@@ -311,16 +352,19 @@ def test_a_study_under_another_sigma_equals_a_fresh_one(cache_dir):
     # the copy leaves the original as it was
     assert moved.sigma == sigma0 / 2 and base.sigma == sigma0
     for alpha in (alpha0, 0.1, 0.5, 0.9):
-        assert moved.detect(alpha).assignments.tolist() == \
-            fresh.detect(alpha).assignments.tolist()
+        assert moved.detect(alpha).assignments.tolist() == fresh.detect(alpha).assignments.tolist()
     # the smaller sigma opens more contexts than the original at the same alpha
     assert moved.detect(alpha0).num_contexts > base.detect(alpha0).num_contexts
 
 
 # -- statistics and figures -------------------------------------------------------------------
 def test_cell_statistics():
-    c = make_cell([3.0, 1.0, float("nan"), 2.0], [2, 0, 5, 1], [False, True, False, False],
-                  ["c", "a", "x", "b"])
+    c = make_cell(
+        [3.0, 1.0, float("nan"), 2.0],
+        [2, 0, 5, 1],
+        [False, True, False, False],
+        ["c", "a", "x", "b"],
+    )
     assert c.values == (1.0, 2.0, 3.0) and c.seeds == (0, 1, 2) and c.partial == 1
     assert c.partial_paths == ("a",)
     assert c.mean == 2.0 and c.std == pytest.approx(np.std([1, 2, 3], ddof=1))
@@ -340,8 +384,12 @@ def test_a_one_seed_cell_prints_n_not_a_zero_std():
 
 def test_figures_are_written(tmp_path, cache_dir):
     out = tmp_path / "figs"
-    assert analysis_main(["figures", "--runs", str(RUNS), "--out", str(out), "--cache",
-                          str(cache_dir)]) == 0
+    assert (
+        analysis_main(
+            ["figures", "--runs", str(RUNS), "--out", str(out), "--cache", str(cache_dir)]
+        )
+        == 0
+    )
     names = [f"fig{i}" for i in range(3, 11)] + ["performance_profile", "aggregate_intervals"]
     for name in names:
         for ext in ("pdf", "png"):
@@ -350,8 +398,16 @@ def test_figures_are_written(tmp_path, cache_dir):
     assert b"CreationDate" not in (out / "fig3.pdf").read_bytes()
     # every caption says the protocol, the runs per curve with their seeds, and the tasks
     captions = (out / "captions.md").read_text()
-    for name in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig9", "performance_profile",
-                 "aggregate_intervals"):
+    for name in (
+        "fig3",
+        "fig4",
+        "fig5",
+        "fig6",
+        "fig7",
+        "fig9",
+        "performance_profile",
+        "aggregate_intervals",
+    ):
         line = next(x for x in captions.splitlines() if x.startswith(f"- **{name}**"))
         assert "protocol smoke" in line, name
         if name not in ("fig5", "fig6"):  # the fixtures have no MuJoCo runs: "no runs"

@@ -80,8 +80,10 @@ def test_the_plain_data_cache_gives_back_the_very_records(tmp_path):
                 assert a.dtype == b.dtype and a.shape == b.shape, (rec.path, f.name)
                 assert np.array_equal(a, b, equal_nan=True), (rec.path, f.name)
             elif f.name != "path":  # NaN != NaN: compare as JSON text
-                assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True), \
-                    (rec.path, f.name)
+                assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True), (
+                    rec.path,
+                    f.name,
+                )
     again = load_runs(RUNS, cache_dir=cache)
     assert again.runs.equals(first.runs)
 
@@ -111,9 +113,14 @@ def test_a_planted_pickle_as_cached_features_is_not_loaded(tmp_path):
 
 def test_no_analysis_module_unpickles_anything():
     """No pickle, no torch.load, no allow_pickle=True anywhere in the analysis package."""
-    banned = re.compile(r"^\s*(import pickle|from pickle)|pickle\.loads?\(|torch\.load\(|"
-                        r"allow_pickle\s*=\s*True|np\.load\((?![^)]*allow_pickle=False)",
-                        re.MULTILINE)
-    hits = [(p.name, m.group(0)) for p in sorted((REPO / "analysis").glob("*.py"))
-            for m in banned.finditer(p.read_text())]
+    banned = re.compile(
+        r"^\s*(import pickle|from pickle)|pickle\.loads?\(|torch\.load\(|"
+        r"allow_pickle\s*=\s*True|np\.load\((?![^)]*allow_pickle=False)",
+        re.MULTILINE,
+    )
+    hits = [
+        (p.name, m.group(0))
+        for p in sorted((REPO / "analysis").glob("*.py"))
+        for m in banned.finditer(p.read_text())
+    ]
     assert hits == []

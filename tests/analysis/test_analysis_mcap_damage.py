@@ -28,8 +28,7 @@ def _records(path: Path) -> list[tuple[int, int, object, int]]:
     out, start = [], 8
     with open(path, "rb") as f:
         for r in StreamReader(f, emit_chunks=True).records:
-            n = sum(isinstance(x, Message) for x in breakup_chunk(r)) \
-                if isinstance(r, Chunk) else 0
+            n = sum(isinstance(x, Message) for x in breakup_chunk(r)) if isinstance(r, Chunk) else 0
             out.append((start, f.tell(), r, n))
             start = f.tell()
     return out

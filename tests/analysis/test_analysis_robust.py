@@ -19,9 +19,17 @@ REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "tests" / "fixtures" / "runs"
 NAIVE = "table1_navigation/smoke/navigation_type1/naive/seed0"
 DACORL = "table1_navigation/smoke/navigation_type1/dacorl/seed0"
-TINY = ["protocol=smoke", "env=navigation_type1", "tasks.num_tasks=2",
-        "protocol.iterations_per_task=2", "protocol.eval_every=2", "eval.episodes=1",
-        "eval.generalization_episodes=1", "tracking.rerun=false", "progress=false"]
+TINY = [
+    "protocol=smoke",
+    "env=navigation_type1",
+    "tasks.num_tasks=2",
+    "protocol.iterations_per_task=2",
+    "protocol.eval_every=2",
+    "eval.episodes=1",
+    "eval.generalization_episodes=1",
+    "tracking.rerun=false",
+    "progress=false",
+]
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +61,7 @@ def test_status_of_a_sweep_given_on_the_command_line(run_train, tmp_path, capsys
     (sweep / "0_navigation_type1_naive_seed0" / "summary.json").write_text("[1, 2]")
     assert analysis_main(["status", str(sweep)]) == 0
     out = capsys.readouterr().out
-    assert "broken       0_navigation_type1_naive_seed0  summary.json: the summary is a list" \
-        in out
+    assert "broken       0_navigation_type1_naive_seed0  summary.json: the summary is a list" in out
     assert "missing      1_navigation_type1_naive_seed1" in out
     assert "resume=true" in out and "seed=0,1" in out
 
@@ -67,14 +74,24 @@ def test_status_expands_sweeps_as_hydra_does(tmp_path):
     from analysis.status import _job_overrides
 
     mr = tmp_path / "multirun.yaml"
-    OmegaConf.save({"hydra": {"sweeper": {"params": {"env": "a,b", "method": "x,y"}},
-                              "overrides": {"task": ["+experiment=e", "method=z",
-                                                     "seed=range(0,2)"], "hydra": []}}}, mr)
+    OmegaConf.save(
+        {
+            "hydra": {
+                "sweeper": {"params": {"env": "a,b", "method": "x,y"}},
+                "overrides": {
+                    "task": ["+experiment=e", "method=z", "seed=range(0,2)"],
+                    "hydra": [],
+                },
+            }
+        },
+        mr,
+    )
     assert _job_overrides(mr) == [
         ["env=a", "method=z", "+experiment=e", "seed=0"],
         ["env=a", "method=z", "+experiment=e", "seed=1"],
         ["env=b", "method=z", "+experiment=e", "seed=0"],
-        ["env=b", "method=z", "+experiment=e", "seed=1"]]
+        ["env=b", "method=z", "+experiment=e", "seed=1"],
+    ]
 
 
 def test_status_of_a_directory_that_is_no_sweep_is_one_line(tmp_path, capsys):
@@ -99,8 +116,12 @@ def test_tables_read_a_finished_run_that_has_only_its_summary(tmp_path, cache):
     assert int(row["num_tasks"]) == len(s["true_contexts"])
     assert int(row["iterations_per_task"]) * len(s["true_contexts"]) == s["iterations"]
     assert float(row["R_bar_ave"]) == pytest.approx(s["R_bar_ave"], rel=1e-5)
-    assert analysis_main(["figures", "--runs", str(runs), "--out", str(tmp_path / "figs"),
-                          "--cache", cache]) == 0
+    assert (
+        analysis_main(
+            ["figures", "--runs", str(runs), "--out", str(tmp_path / "figs"), "--cache", cache]
+        )
+        == 0
+    )
 
 
 # -- bad summaries ------------------------------------------------------------------------------
@@ -121,14 +142,15 @@ def _bad(kind: str) -> str:
     return json.dumps(s)
 
 
-REASONS = {"a list": "the summary is a list, not an object",
-           "invalid JSON": "summary.json: not valid JSON (JSONDecodeError",
-           "a mistyped key": "summary key 'R_bar_ave' is a string, not a number",
-           "a missing key": "the summary lacks 'episodes'",
-           "a mistyped nested key": "summary key 'transfer_matrix' is a list, not a list of "
-                                    "lists of numbers",
-           "a boolean for an integer": "summary key 'num_contexts' is a boolean, not an "
-                                       "integer"}
+REASONS = {
+    "a list": "the summary is a list, not an object",
+    "invalid JSON": "summary.json: not valid JSON (JSONDecodeError",
+    "a mistyped key": "summary key 'R_bar_ave' is a string, not a number",
+    "a missing key": "the summary lacks 'episodes'",
+    "a mistyped nested key": "summary key 'transfer_matrix' is a list, not a list of "
+    "lists of numbers",
+    "a boolean for an integer": "summary key 'num_contexts' is a boolean, not an integer",
+}
 
 
 @pytest.mark.parametrize("kind", sorted(REASONS))
@@ -151,8 +173,12 @@ def test_a_bad_summary_is_listed_with_its_reason_and_skipped(kind, tmp_path, cap
     assert "1 run directory(ies) cannot be read and were left out:" in missing
     assert f"  {NAIVE}: " in missing and REASONS[kind] in missing
     capsys.readouterr()
-    assert analysis_main(["export", "--runs", str(runs), "--out", str(tmp_path / "results"),
-                          "--cache", cache]) == 0
+    assert (
+        analysis_main(
+            ["export", "--runs", str(runs), "--out", str(tmp_path / "results"), "--cache", cache]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert f"skipped: {runs / NAIVE}: " in err and REASONS[kind] in err
 
@@ -167,17 +193,29 @@ def test_a_record_whose_summary_lacks_keys_is_broken_not_complete(tmp_path):
     run = tmp_path / "runs" / "a"
     run.mkdir(parents=True)
     sink = McapSink(run / "metrics.mcap")
-    cfg = {"env": {"name": "navigation_type1"}, "method": {"name": "naive"}, "seed": 0,
-           "protocol": {"name": "smoke", "iterations_per_task": 1}}
+    cfg = {
+        "env": {"name": "navigation_type1"},
+        "method": {"name": "naive"},
+        "seed": 0,
+        "protocol": {"name": "smoke", "iterations_per_task": 1},
+    }
     sink.metadata("config", {"yaml": yaml.safe_dump(cfg)})
-    sink.log("/test", {"global_iteration": 1, "period": 0, "iteration": 1, "returns": [-5.0],
-                       "R_ave": -5.0}, 1)
+    sink.log(
+        "/test",
+        {"global_iteration": 1, "period": 0, "iteration": 1, "returns": [-5.0], "R_ave": -5.0},
+        1,
+    )
     sink.log("/summary", {"R_bar_ave": -5.0, "git": {"commit": "x", "dirty": "false"}}, 2)
     sink.close()
     rs = load_runs(tmp_path / "runs")
     assert rs.runs.empty
-    assert rs.broken == [("a", "metrics.mcap: the /summary record: the summary lacks 'env', "
-                               "'method', 'seed', 'tasks_seed', 'protocol' and 21 more")]
+    assert rs.broken == [
+        (
+            "a",
+            "metrics.mcap: the /summary record: the summary lacks 'env', "
+            "'method', 'seed', 'tasks_seed', 'protocol' and 21 more",
+        )
+    ]
 
 
 def test_a_bad_summary_beside_a_cut_record_is_broken(tmp_path):
@@ -202,8 +240,9 @@ def test_an_unreadable_file_in_one_run_does_not_stop_the_others(tmp_path):
 # -- the schema is what dacorl/summary.py writes -----------------------------------------------
 def _build_summary_keys() -> set[str]:
     tree = ast.parse((REPO / "dacorl" / "summary.py").read_text())
-    fn = next(n for n in ast.walk(tree)
-              if isinstance(n, ast.FunctionDef) and n.name == "build_summary")
+    fn = next(
+        n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == "build_summary"
+    )
     ret = next(n for n in ast.walk(fn) if isinstance(n, ast.Return))
     assert isinstance(ret.value, ast.Dict)
     return {k.value for k in ret.value.keys if isinstance(k, ast.Constant)}

@@ -21,17 +21,37 @@ from analysis.select import Context
 from analysis.table_model import load_paper_values
 
 PV = load_paper_values()
-DEFAULTS = {e: {"context": {"alpha": 0.5, "sigma": 0.1}, "tasks": {"seed": 0, "num_tasks": 50}}
-            for e in ("navigation_type1", "navigation_type2", "navigation_type3", "hopper",
-                      "halfcheetah", "ant")}
+DEFAULTS = {
+    e: {"context": {"alpha": 0.5, "sigma": 0.1}, "tasks": {"seed": 0, "num_tasks": 50}}
+    for e in (
+        "navigation_type1",
+        "navigation_type2",
+        "navigation_type3",
+        "hopper",
+        "halfcheetah",
+        "ant",
+    )
+}
 
 
 def _runs(rows):
-    base = {"tasks_seed": 0, "protocol": "paper", "head_init": "nearest_head", "alpha": 0.5,
-            "partial": False, "forgetting": 0.0, "initial_performance": 0.0,
-            "generalization": 0.0, "train_return_first100": 0.0, "num_contexts": 4,
-            "num_tasks": 50, "assignments": "0 1 2 3", "episodes_context_detection": 800.0,
-            "episodes_policy_learning": 800_000.0, "episodes_total": 800_800.0}
+    base = {
+        "tasks_seed": 0,
+        "protocol": "paper",
+        "head_init": "nearest_head",
+        "alpha": 0.5,
+        "partial": False,
+        "forgetting": 0.0,
+        "initial_performance": 0.0,
+        "generalization": 0.0,
+        "train_return_first100": 0.0,
+        "num_contexts": 4,
+        "num_tasks": 50,
+        "assignments": "0 1 2 3",
+        "episodes_context_detection": 800.0,
+        "episodes_policy_learning": 800_000.0,
+        "episodes_total": 800_800.0,
+    }
     return pd.DataFrame([{**base, **r} for r in rows])
 
 
@@ -42,8 +62,15 @@ def _ledger(rows):
 
 
 def _find(crows, family, env, a, b):
-    return next(r for r in crows if r["family"] == family and r["env"] == env
-                and {r["a"], r["b"]} == {a, b} and r["kind"] == "diff" and not r["margin"])
+    return next(
+        r
+        for r in crows
+        if r["family"] == family
+        and r["env"] == env
+        and {r["a"], r["b"]} == {a, b}
+        and r["kind"] == "diff"
+        and not r["margin"]
+    )
 
 
 def test_every_section_of_the_paper_has_its_statements():
@@ -51,16 +78,37 @@ def test_every_section_of_the_paper_has_its_statements():
     sids = [s.sid for s in sts]
     assert len(sids) == len(set(sids))
     wheres = " ".join(s.where for s in sts)
-    for part in ("V-D", "V-E 1)", "V-E 2)", "V-E 3)", "V-E 4)", "V-E 5)", "App. C-A",
-                 "App. C-B", "App. C-C", "Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7",
-                 "Table III", "Table IV", "Table V", "Table VII", "Table VIII"):
+    for part in (
+        "V-D",
+        "V-E 1)",
+        "V-E 2)",
+        "V-E 3)",
+        "V-E 4)",
+        "V-E 5)",
+        "App. C-A",
+        "App. C-B",
+        "App. C-C",
+        "Fig. 3",
+        "Fig. 4",
+        "Fig. 5",
+        "Fig. 6",
+        "Fig. 7",
+        "Table III",
+        "Table IV",
+        "Table V",
+        "Table VII",
+        "Table VIII",
+    ):
         assert part in wheres, part
     cmps, cited = comparisons(sts)
     assert len(cmps) == len(set(cmps)) and all(c.family in FAMILIES for c in cmps)
     # the same comparison claimed by two statements is one row: "F(Naive) > F(LLIRL)" (C2)
     # is "F(LLIRL) < F(Naive)" (C4)
-    naive_llirl = [c for c in cmps if c.family == "table6" and c.env == "hopper"
-                   and {c.a, c.b} == {"naive", "llirl"}]
+    naive_llirl = [
+        c
+        for c in cmps
+        if c.family == "table6" and c.env == "hopper" and {c.a, c.b} == {"naive", "llirl"}
+    ]
     assert len(naive_llirl) == 1 and {"C2", "C4"} <= set(cited[naive_llirl[0]])
     # Fig. 7 as the paper states it: random head below random on Type III, above on I and II
     fig7 = {(c.env, c.a, c.b): c.sign for c in cmps if c.family == "fig7"}
@@ -76,15 +124,25 @@ def test_margins_are_the_gaps_the_paper_calls_comparable():
 
 
 def _nav(method, values, env="navigation_type1", **kw):
-    return [{"path": f"{method}{env}{s}{kw.get('protocol', '')}", "env": env,
-             "method": method, "seed": s, "R_bar_ave": v, **kw}
-            for s, v in enumerate(values)]
+    return [
+        {
+            "path": f"{method}{env}{s}{kw.get('protocol', '')}",
+            "env": env,
+            "method": method,
+            "seed": s,
+            "R_bar_ave": v,
+            **kw,
+        }
+        for s, v in enumerate(values)
+    ]
 
 
 def test_verdicts_come_from_paper_runs_with_welch_and_holm():
-    rows = _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9]) + \
-        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2]) + \
-        _nav("cdkd", [-12.2, -11.7, -12.5, -12.0, -11.6])
+    rows = (
+        _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9])
+        + _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2])
+        + _nav("cdkd", [-12.2, -11.7, -12.5, -12.0, -11.6])
+    )
     sts, crows = _ledger(rows)
     naive = _find(crows, "table1", "navigation_type1", "dacorl", "naive")
     assert naive["verdict"] == "holds" and naive["test"] == "Welch t"
@@ -100,8 +158,9 @@ def test_verdicts_come_from_paper_runs_with_welch_and_holm():
 
 
 def test_a_contradiction_needs_the_other_side_after_holm():
-    rows = _nav("crlunsup_ewc", [-30.0, -30.5, -29.8, -30.2, -30.1]) + \
-        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2])
+    rows = _nav("crlunsup_ewc", [-30.0, -30.5, -29.8, -30.2, -30.1]) + _nav(
+        "naive", [-20.0, -21.0, -19.5, -20.6, -20.2]
+    )
     sts, crows = _ledger(rows)
     r = _find(crows, "table1", "navigation_type1", "crlunsup_ewc", "naive")
     assert r["verdict"] == "contradicted" and r["effect"] < 0
@@ -111,25 +170,32 @@ def test_a_contradiction_needs_the_other_side_after_holm():
 
 
 def test_quick_runs_give_shapes_never_verdicts():
-    rows = _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9], protocol="quick") + \
-        _nav("naive", [-20.0, -21.0, -19.5, -20.6, -20.2], protocol="quick")
+    rows = _nav("dacorl", [-12.0, -12.3, -11.8, -12.1, -11.9], protocol="quick") + _nav(
+        "naive", [-20.0, -21.0, -19.5, -20.6, -20.2], protocol="quick"
+    )
     sts, crows = _ledger(rows)
     r = _find(crows, "table1", "navigation_type1", "dacorl", "naive")
     assert r["verdict"] == "unresolved: no paper-protocol runs"
     assert r["shape_protocol"] == "quick" and r["shape"] == "same way"
     assert r["shape_effect"] == pytest.approx(8.24)
-    assert all(not s["verdict"].startswith(("holds", "contradicted")) or s["sid"] == "A6"
-               for s in sts.values())
+    assert all(
+        not s["verdict"].startswith(("holds", "contradicted")) or s["sid"] == "A6"
+        for s in sts.values()
+    )
 
 
 def test_non_inferiority_uses_the_margin():
     # DaCoRL 0.3 below its Oracle on Type III, tightly: within the 0.88 the paper calls "on a par"
     env = "navigation_type3"
-    rows = _nav("dacorl", [-20.3, -20.35, -20.25, -20.3, -20.32], env) + \
-        _nav("oracle", [-20.0, -20.05, -19.95, -20.0, -20.02], env)
+    rows = _nav("dacorl", [-20.3, -20.35, -20.25, -20.3, -20.32], env) + _nav(
+        "oracle", [-20.0, -20.05, -19.95, -20.0, -20.02], env
+    )
     _, crows = _ledger(rows)
-    par = next(r for r in crows if r["family"] == "table1" and r["env"] == env
-               and r["b"] == "oracle" and r["margin"])
+    par = next(
+        r
+        for r in crows
+        if r["family"] == "table1" and r["env"] == env and r["b"] == "oracle" and r["margin"]
+    )
     assert par["claim"] == "DaCoRL ≥ DaCoRL (Oracle) - 0.88"
     assert par["effect"] == pytest.approx(-0.3, abs=0.01) and par["verdict"] == "holds"
 
@@ -139,10 +205,18 @@ def test_head_inits_are_paired_by_seed_when_the_contexts_agree():
     for s in range(4):
         base = -40.0 + 3 * s  # a seed effect that pairing removes
         for h, off in (("nearest_head", 0.5), ("random_head", 0.0), ("random", -3.0)):
-            rows.append({"path": f"{h}{s}", "env": "navigation_type1", "method": "dacorl",
-                         "seed": s, "head_init": h, "R_bar_ave": -20.0,
-                         "train_return_first100": base + off * (1 + 0.1 * s),
-                         "assignments": f"0 1 2 {s}"})
+            rows.append(
+                {
+                    "path": f"{h}{s}",
+                    "env": "navigation_type1",
+                    "method": "dacorl",
+                    "seed": s,
+                    "head_init": h,
+                    "R_bar_ave": -20.0,
+                    "train_return_first100": base + off * (1 + 0.1 * s),
+                    "assignments": f"0 1 2 {s}",
+                }
+            )
     _, crows = _ledger(rows)
     r = _find(crows, "fig7", "navigation_type1", "nearest_head", "random_head")
     assert r["test"].startswith("paired t") and r["verdict"] == "holds"
@@ -156,32 +230,73 @@ def test_head_inits_are_paired_by_seed_when_the_contexts_agree():
 def test_table3_groups_are_exact_and_count_one_run_per_seed_and_assignment():
     rows = []
     for s in range(3):
-        rows.append({"path": f"k4{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
-                     "alpha": 0.5, "num_contexts": 4, "R_bar_ave": -15.0 - s / 10,
-                     "assignments": f"0 1 2 3 {s}"})
+        rows.append(
+            {
+                "path": f"k4{s}",
+                "env": "navigation_type1",
+                "method": "dacorl",
+                "seed": s,
+                "alpha": 0.5,
+                "num_contexts": 4,
+                "R_bar_ave": -15.0 - s / 10,
+                "assignments": f"0 1 2 3 {s}",
+            }
+        )
         # the same assignment at another alpha, a hair apart: the same experiment
-        rows.append({"path": f"k4b{s}", "env": "navigation_type1", "method": "dacorl",
-                     "seed": s, "alpha": 0.6, "num_contexts": 4, "R_bar_ave": -15.01 - s / 10,
-                     "assignments": f"0 1 2 3 {s}"})
-        rows.append({"path": f"k6{s}", "env": "navigation_type1", "method": "dacorl", "seed": s,
-                     "alpha": 0.8, "num_contexts": 6, "R_bar_ave": -15.5,
-                     "assignments": f"0 1 2 3 4 5 {s}"})
-        rows.append({"path": f"k12{s}", "env": "navigation_type1", "method": "dacorl",
-                     "seed": s, "alpha": 0.9, "num_contexts": 12, "R_bar_ave": -40.0,
-                     "assignments": f"0 1 2 3 4 5 6 7 8 9 10 11 {s}"})
+        rows.append(
+            {
+                "path": f"k4b{s}",
+                "env": "navigation_type1",
+                "method": "dacorl",
+                "seed": s,
+                "alpha": 0.6,
+                "num_contexts": 4,
+                "R_bar_ave": -15.01 - s / 10,
+                "assignments": f"0 1 2 3 {s}",
+            }
+        )
+        rows.append(
+            {
+                "path": f"k6{s}",
+                "env": "navigation_type1",
+                "method": "dacorl",
+                "seed": s,
+                "alpha": 0.8,
+                "num_contexts": 6,
+                "R_bar_ave": -15.5,
+                "assignments": f"0 1 2 3 4 5 {s}",
+            }
+        )
+        rows.append(
+            {
+                "path": f"k12{s}",
+                "env": "navigation_type1",
+                "method": "dacorl",
+                "seed": s,
+                "alpha": 0.9,
+                "num_contexts": 12,
+                "R_bar_ave": -40.0,
+                "assignments": f"0 1 2 3 4 5 6 7 8 9 10 11 {s}",
+            }
+        )
     ctx = Context(runs=_runs(rows), defaults=DEFAULTS, intervals={})
     runs, _ = ctx.contexts_runs(["navigation_type1"])
     assert sorted(runs["path"]) == sorted(f"k{k}{s}" for k in (4, 6, 12) for s in range(3))
     _, crows = build_ledger(ctx, PV)
-    beyond = next(r for r in crows if r["family"] == "table3" and r["a"] == "K_T 5-8"
-                  and r["sign"] == 1)
+    beyond = next(
+        r for r in crows if r["family"] == "table3" and r["a"] == "K_T 5-8" and r["sign"] == 1
+    )
     # the K_T 12 runs are not in 5-8: -15.5 against -15.1, not dragged down to -40
     assert beyond["n_a"] == 3 and beyond["effect"] == pytest.approx(-0.4)
 
 
 def test_alpha_insensitivity_is_read_off_detection_alone():
-    iv = {"navigation_type1": {"0": {"4": [1e-7, 1e-4], "5": [2e-4, 8e-4]},
-                               "1": {"4": [2e-6, 2e-4], "5": [9e-4, 1e-3]}}}
+    iv = {
+        "navigation_type1": {
+            "0": {"4": [1e-7, 1e-4], "5": [2e-4, 8e-4]},
+            "1": {"4": [2e-6, 2e-4], "5": [9e-4, 1e-3]},
+        }
+    }
     ctx = Context(runs=_runs([]), defaults=DEFAULTS, intervals=iv)
     _, crows = build_ledger(ctx, PV)
     got = {r["a"]: r for r in crows if r["family"] == "table7" and r["env"] == "navigation_type1"}

@@ -23,10 +23,23 @@ METHODS, SEEDS = ("dacorl", "naive"), (0, 1, 2)
 def sweep(tmp_path_factory) -> Path:
     """A finished sweep of two methods x three seeds (smoke protocol, MCAP only)."""
     out = tmp_path_factory.mktemp("sweep")
-    subprocess.run([sys.executable, str(REPO / "launch" / "train.py"), "-m", "protocol=smoke",
-                    f"method={','.join(METHODS)}", f"seed={','.join(map(str, SEEDS))}",
-                    "tracking.rerun=false", "progress=false", f"hydra.sweep.dir={out}"],
-                   cwd=REPO, check=True, capture_output=True, timeout=600)
+    subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "launch" / "train.py"),
+            "-m",
+            "protocol=smoke",
+            f"method={','.join(METHODS)}",
+            f"seed={','.join(map(str, SEEDS))}",
+            "tracking.rerun=false",
+            "progress=false",
+            f"hydra.sweep.dir={out}",
+        ],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     return out
 
 
@@ -87,14 +100,19 @@ def test_compare_sweep_entities_values_and_layout(sweep, tmp_path, capsys):
     # the comparison layout
     bp = read_blueprint(out)
     views = {v["name"]: v for v in bp["views"].values()}
-    for metric, title in (("R_ave", "R_ave (test return)"), ("R_bar_ave", "R-bar_ave so far"),
-                          ("forgetting", "Forgetting so far"), ("K", "K_t (contexts so far)")):
+    for metric, title in (
+        ("R_ave", "R_ave (test return)"),
+        ("R_bar_ave", "R-bar_ave so far"),
+        ("forgetting", "Forgetting so far"),
+        ("K", "K_t (contexts so far)"),
+    ):
         v = views[f"{title}: mean and 95% CI per method"]
         assert v["contents"] == [f"/mean/{metric}/**", f"/band/{metric}/**"]
         assert v.get("TimeAxis:view_range") == {"start": None, "end": None}
         seeds = views[f"{title} per seed"]["contents"]
-        assert sorted(seeds) == sorted(f"/runs/{m}/seed{s}/{metric}"
-                                       for m in METHODS for s in SEEDS)
+        assert sorted(seeds) == sorted(
+            f"/runs/{m}/seed{s}/{metric}" for m in METHODS for s in SEEDS
+        )
     assert views["Final metrics"]["origin"] == "/table"
     assert bp["panels"]["time_panel"]["TimePanelBlueprint:play_state"] == 3
     assert bp["order"][0] == "R_ave (test return): mean and 95% CI per method"

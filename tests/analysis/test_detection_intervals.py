@@ -82,9 +82,13 @@ def test_bisection_on_a_known_step_function():
     st = _Steps([1e-80, 1e-40, 3e-20, nxt, 0.01], [1, 2, 3, 5, 6, 9])
     iv = st.intervals()
     before = lambda a: float(g[np.searchsorted(g, a) - 1])  # noqa: E731
-    assert iv == {1: [0.0, before(1e-80)], 2: [1e-80, before(1e-40)],
-                  3: [1e-40, before(3e-20)], 5: [float(e5), float(e5)],
-                  6: [float(nxt), before(0.01)]}
+    assert iv == {
+        1: [0.0, before(1e-80)],
+        2: [1e-80, before(1e-40)],
+        3: [1e-40, before(3e-20)],
+        5: [float(e5), float(e5)],
+        6: [float(nxt), before(0.01)],
+    }
     assert st.calls < 300  # bisection, not the 12,102 grid points
     assert st.intervals_full_grid() == iv
     assert st.intervals(k_max=3) == {k: v for k, v in iv.items() if k <= 3}
@@ -127,9 +131,11 @@ def test_linear_grid_intervals_are_kept(det):
 # -- the alpha per K_T (Table III sweeps) -------------------------------------------------------
 def test_choose_alpha_takes_the_most_seeds_then_the_log_middle_of_seed_0():
     g = log_grid()
-    by_seed = {"0": {"1": [0.0, 1e-50], "2": [1.02329e-50, 9.77237e-31], "3": [1e-30, 1e-10]},
-               "1": {"1": [0.0, 1e-60], "2": [1.02329e-60, 1e-40], "3": [1.02329e-40, 1e-12]},
-               "2": {"1": [0.0, 1e-55], "2": [1.02329e-55, 1e-45]}}
+    by_seed = {
+        "0": {"1": [0.0, 1e-50], "2": [1.02329e-50, 9.77237e-31], "3": [1e-30, 1e-10]},
+        "1": {"1": [0.0, 1e-60], "2": [1.02329e-60, 1e-40], "3": [1.02329e-40, 1e-12]},
+        "2": {"1": [0.0, 1e-55], "2": [1.02329e-55, 1e-45]},
+    }
     assert choose_alpha(by_seed, 1) == 0.0  # from 0: 0 itself, K_T = 1 everywhere
     # K_T 2 on all three seeds only in [1.02e-50, 1e-45]: its point nearest seed 0's
     # log-middle 1e-40 is its top
@@ -192,9 +198,10 @@ def test_a_stale_detection_cache_is_not_used(det, tmp_path, monkeypatch):
     f.write_text(json.dumps(stale))
     monkeypatch.setattr(detection, "compose_env_defaults", lambda envs: real["defaults"])
     got = detection_results(list(NAVIGATION), tmp_path, seeds=(0,))
-    assert got["intervals"] == {**{e: {"0": real["intervals"][e]["0"]} for e in NAVIGATION},
-                                LINEAR: {e: {"0": real["intervals"][LINEAR][e]["0"]}
-                                         for e in NAVIGATION}}
+    assert got["intervals"] == {
+        **{e: {"0": real["intervals"][e]["0"]} for e in NAVIGATION},
+        LINEAR: {e: {"0": real["intervals"][LINEAR][e]["0"]} for e in NAVIGATION},
+    }
     assert json.loads(f.read_text())["key"] == got["key"] != "an-older-key"
     assert detection.CACHE_VERSION >= 2 and detection.grid_key() in real["key"]
     # the key follows the grid: another resolution, another key
@@ -214,8 +221,14 @@ def _ctx(det):
 def test_alpha_text_is_readable_at_any_scale():
     from analysis.tables import NA, _alpha, _decades, _range
 
-    assert [_alpha(x) for x in (0.0, 0.00178, 0.31, 3.16228e-36, 1e-5, 1.0)] == \
-        ["0", "0.0018", "0.31", "3.2e-36", "1.0e-5", "1"]
+    assert [_alpha(x) for x in (0.0, 0.00178, 0.31, 3.16228e-36, 1e-5, 1.0)] == [
+        "0",
+        "0.0018",
+        "0.31",
+        "3.2e-36",
+        "1.0e-5",
+        "1",
+    ]
     assert _alpha(3.16228e-36, tex=True) == "3.2{\\times}10^{-36}"
     assert _range([3.16228e-36, 1.12202e-30]) == "3.2e-36 – 1.1e-30"
     assert _range([2e-5, 2e-5]) == "2.0e-5" and _range(NA) == "-"
@@ -238,13 +251,15 @@ def test_table7_shows_ours_beside_the_papers_with_widths_in_decades(det):
     assert "\\times}10^{" in tex and "$\\infty$" in tex and "\\toprule" in tex
     rows = list(csv.DictReader(io.StringIO(to_csv(t, ctx))))
     assert {r["seed"] for r in rows} == {"0", "1", "2", "3", "4"}
-    r = next(r for r in rows if (r["row"], r["column"], r["seed"]) == ("4", "navigation_type3",
-                                                                         "0"))
+    r = next(
+        r for r in rows if (r["row"], r["column"], r["seed"]) == ("4", "navigation_type3", "0")
+    )
     # machine-readable: the very grid values, and the width in decades
     assert [float(r["alpha_low"]), float(r["alpha_high"])] == [lo, hi]
     assert float(r["width_decades"]) == pytest.approx(decades(lo, hi), abs=1e-5)
     assert float(r["paper_width_decades"]) == pytest.approx(math.log10(0.818 / 0.188), abs=1e-5)
     assert r["linear_low"] == r["linear_high"] == ""  # no alpha >= 0.001 gives K_T 4 there
-    one = next(r for r in rows if (r["row"], r["column"], r["seed"]) == ("1", "navigation_type1",
-                                                                           "0"))
+    one = next(
+        r for r in rows if (r["row"], r["column"], r["seed"]) == ("1", "navigation_type1", "0")
+    )
     assert one["alpha_low"] == "0" and one["width_decades"] == "inf"

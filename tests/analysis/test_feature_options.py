@@ -23,8 +23,14 @@ def synthetic(seed: int, t: int = 30) -> Explored:
     rng = np.random.default_rng(seed)
     n = rng.integers(200, 400, t).astype(float)
     obs_std = np.array([0.0, 40.0, 0.5])
-    mean = np.stack([labels + rng.normal(0, 0.02, t), rng.normal(0, obs_std[1] / np.sqrt(n)),
-                     rng.normal(0, obs_std[2] / np.sqrt(n))], axis=1)
+    mean = np.stack(
+        [
+            labels + rng.normal(0, 0.02, t),
+            rng.normal(0, obs_std[1] / np.sqrt(n)),
+            rng.normal(0, obs_std[2] / np.sqrt(n)),
+        ],
+        axis=1,
+    )
     m2 = n[:, None] * obs_std**2 * rng.uniform(0.8, 1.2, (t, 3))
     return Explored(mean.copy(), n, mean, m2, labels)
 
@@ -63,8 +69,10 @@ def test_agreement_reads_partitions_only_and_zeroes_trivial_ones():
 
 def test_choose_option_prefers_the_paper_within_the_margin():
     def rows(a_mean, a_std):
-        return [{"option": "mean", "check": {"1": {"agreement": a_mean}}},
-                {"option": "standardized", "check": {"1": {"agreement": a_std}}}]
+        return [
+            {"option": "mean", "check": {"1": {"agreement": a_mean}}},
+            {"option": "standardized", "check": {"1": {"agreement": a_std}}},
+        ]
 
     assert choose_option(rows(0.3, 0.3 + MARGIN), "1") == "mean"
     assert choose_option(rows(0.3, 0.3 + MARGIN + 0.01), "1") == "standardized"
@@ -82,11 +90,19 @@ def test_the_rule_on_synthetic_data_standardized_finds_the_contexts():
         out[opt] = check(seqs, opt, ch.sigma, ch.alpha)
     assert out["standardized"]["ari_mean"] > 0.9 and out["standardized"]["agreement"] > 0.9
     assert out["mean"]["ari_mean"] < 0.5
-    rows = [{"option": o, "sigma": 0.1, "alpha": 1e-3, "on_edge": [], "check": {"1": c}}
-            for o, c in out.items()]
-    st = {"env": "toy", "dim": 3, "selection_tasks_seed": 1, "seeds": [0, 1, 2],
-          "options": rows, "choice": choose_option(rows, "1"),
-          "seconds": {"explore": 0.0, "rule": 0.0}}
+    rows = [
+        {"option": o, "sigma": 0.1, "alpha": 1e-3, "on_edge": [], "check": {"1": c}}
+        for o, c in out.items()
+    ]
+    st = {
+        "env": "toy",
+        "dim": 3,
+        "selection_tasks_seed": 1,
+        "seeds": [0, 1, 2],
+        "options": rows,
+        "choice": choose_option(rows, "1"),
+        "seconds": {"explore": 0.0, "rule": 0.0},
+    }
     assert st["choice"] == "standardized"
     md = study_markdown([st])
     assert "| toy | 3 | `standardized` |" in md and "**yes**" in md

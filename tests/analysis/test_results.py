@@ -25,8 +25,9 @@ def cache_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, cache_dir) -> Path:
     out = tmp_path_factory.mktemp("results")
-    export(load_runs(RUNS, cache_dir=cache_dir), out, include_partial=True,
-           commits_on_main=False)  # the fixtures ran from working trees
+    export(
+        load_runs(RUNS, cache_dir=cache_dir), out, include_partial=True, commits_on_main=False
+    )  # the fixtures ran from working trees
     return out
 
 
@@ -34,12 +35,15 @@ def _files(d: Path) -> list[str]:
     return sorted(p.name for p in d.iterdir() if p.is_file())
 
 
-def test_tables_from_results_equal_tables_from_runs_byte_for_byte(exported, cache_dir,
-                                                                   tmp_path):
+def test_tables_from_results_equal_tables_from_runs_byte_for_byte(exported, cache_dir, tmp_path):
     live, stored = tmp_path / "live", tmp_path / "stored"
     for runs, out in ((RUNS, live), (exported, stored)):
-        assert analysis_main(["tables", "--runs", str(runs), "--out", str(out),
-                              "--cache", str(cache_dir)]) == 0
+        assert (
+            analysis_main(
+                ["tables", "--runs", str(runs), "--out", str(out), "--cache", str(cache_dir)]
+            )
+            == 0
+        )
     assert _files(live) == _files(stored) and "table1.md" in _files(live)
     _, mismatch, errors = filecmp.cmpfiles(live, stored, _files(live), shallow=False)
     assert not mismatch and not errors
@@ -83,13 +87,16 @@ def test_export_leaves_partial_runs_out_and_is_deterministic(cache_dir, tmp_path
 
 
 def test_figures_build_from_results(exported, cache_dir, tmp_path):
-    assert analysis_main(["figures", "--runs", str(exported), "--out", str(tmp_path),
-                          "--cache", str(cache_dir)]) == 0
+    assert (
+        analysis_main(
+            ["figures", "--runs", str(exported), "--out", str(tmp_path), "--cache", str(cache_dir)]
+        )
+        == 0
+    )
     assert {f"fig{k}.png" for k in (3, 4, 7, 9)} <= set(_files(tmp_path))
 
 
-def test_a_fresh_clone_regenerates_the_published_tables(cache_dir, tmp_path, monkeypatch,
-                                                        capsys):
+def test_a_fresh_clone_regenerates_the_published_tables(cache_dir, tmp_path, monkeypatch, capsys):
     """`make tables` where outputs/ holds no runs reads analysis/results and writes exactly
     the committed analysis/results/tables."""
     assert is_results_dir(PUBLISHED), "analysis/results is not a results directory"
@@ -110,12 +117,15 @@ def test_the_report_quotes_a_table_beside_the_paper(tmp_path):
     (tmp_path / "tables").mkdir()
     (tmp_path / "tables" / "table1.md").write_text(
         "# Table I: x\n\nOurs: mean; protocol `quick`.\n\n| a |\n|:-:|\n| 1 |\n\n"
-        "Beside the paper:\n\n| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n")
+        "Beside the paper:\n\n| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n"
+    )
     text = "intro\n<!-- include tables/table1.md -->\nstale\n<!-- /include -->\nend\n"
     out = render(text, tmp_path)
-    assert out == ("intro\n<!-- include tables/table1.md -->\nOurs: mean; protocol `quick`.\n\n"
-                   "| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n"
-                   "<!-- /include -->\nend\n")
+    assert out == (
+        "intro\n<!-- include tables/table1.md -->\nOurs: mean; protocol `quick`.\n\n"
+        "| a (ours) | a (paper) |\n|:-:|:-:|\n| 1 | 2 |\n\n- a note\n"
+        "<!-- /include -->\nend\n"
+    )
     assert render(out, tmp_path) == out
     assert "not been published" in render(text.replace("table1", "table9"), tmp_path)
 
@@ -140,8 +150,19 @@ def test_a_run_that_has_just_started_is_skipped_not_fatal(tmp_path, capsys):
     rs = load_runs(tmp_path / "runs")
     assert rs.unreadable == ["table1_navigation/smoke/navigation_type1/naive/seed0"]
     assert list(rs.runs["path"]) == [done]
-    assert analysis_main(["export", "--runs", str(tmp_path / "runs"), "--out",
-                          str(tmp_path / "results"), "--no-cache"]) == 0
+    assert (
+        analysis_main(
+            [
+                "export",
+                "--runs",
+                str(tmp_path / "runs"),
+                "--out",
+                str(tmp_path / "results"),
+                "--no-cache",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr()
     assert "1 run(s) just started" in out.out
     # the finished run is considered, and refused: the fixtures ran from a working tree
@@ -180,8 +201,9 @@ def test_on_main_knows_main_and_rejects_an_unknown_commit():
 
     from analysis.results import on_main
 
-    head = subprocess.run(["git", "rev-parse", "main"], cwd=REPO, capture_output=True,
-                          text=True).stdout.strip()
+    head = subprocess.run(
+        ["git", "rev-parse", "main"], cwd=REPO, capture_output=True, text=True
+    ).stdout.strip()
     check = on_main(REPO)
     assert check(head) and not check("0" * 40)
 
@@ -218,8 +240,12 @@ def test_the_paper_protocol_campaign_tables_regenerate_byte_for_byte(cache_dir, 
     runs = load_results(campaign).runs
     assert set(runs["protocol"]) == {"paper"} and set(runs["dirty"]) == {"false"}
     out = tmp_path / "tables"
-    assert analysis_main(["tables", "--runs", str(campaign), "--out", str(out),
-                          "--cache", str(cache_dir)]) == 0
+    assert (
+        analysis_main(
+            ["tables", "--runs", str(campaign), "--out", str(out), "--cache", str(cache_dir)]
+        )
+        == 0
+    )
     names = _files(campaign / "tables")
     assert _files(out) == names and "table1.md" in names
     _, mismatch, errors = filecmp.cmpfiles(out, campaign / "tables", names, shallow=False)
@@ -234,19 +260,26 @@ def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
     from dacorl.tracking.mcap_sink import McapSink
 
     # a summary as dacorl/summary.py writes it (the analysis checks it against that schema)
-    summary = json.loads((RUNS / "table1_navigation/smoke/navigation_type1/naive/seed0/"
-                          "summary.json").read_text())
+    summary = json.loads(
+        (RUNS / "table1_navigation/smoke/navigation_type1/naive/seed0/summary.json").read_text()
+    )
     summary.update(R_bar_ave=-5.0, git={"commit": "x", "dirty": "false"})
 
     def write(run, with_summary: bool):
         run.mkdir(parents=True)
         sink = McapSink(run / "metrics.mcap")
-        cfg = {"env": {"name": "navigation_type1"}, "method": {"name": "naive"},
-               "seed": int(with_summary),
-               "protocol": {"name": "smoke", "iterations_per_task": 1}}
+        cfg = {
+            "env": {"name": "navigation_type1"},
+            "method": {"name": "naive"},
+            "seed": int(with_summary),
+            "protocol": {"name": "smoke", "iterations_per_task": 1},
+        }
         sink.metadata("config", {"yaml": yaml.safe_dump(cfg)})
-        sink.log("/test", {"global_iteration": 1, "period": 0, "iteration": 1,
-                           "returns": [-5.0], "R_ave": -5.0}, 1)
+        sink.log(
+            "/test",
+            {"global_iteration": 1, "period": 0, "iteration": 1, "returns": [-5.0], "R_ave": -5.0},
+            1,
+        )
         if with_summary:
             sink.log("/summary", summary, 2)
         sink.flush()  # ... and the process is killed: no close(), no footer
@@ -265,8 +298,12 @@ def test_the_faithful_quick_tables_regenerate_byte_for_byte(cache_dir, tmp_path)
     assert len(runs) == 18 and set(runs["dirty"]) == {"false"}
     assert set(runs["protocol"]) == {"quick"} and set(runs["seed"]) == {0}
     out = tmp_path / "tables"
-    assert analysis_main(["tables", "--runs", str(stored), "--out", str(out),
-                          "--cache", str(cache_dir)]) == 0
+    assert (
+        analysis_main(
+            ["tables", "--runs", str(stored), "--out", str(out), "--cache", str(cache_dir)]
+        )
+        == 0
+    )
     names = _files(stored / "tables")
     _, mismatch, errors = filecmp.cmpfiles(out, stored / "tables", names, shallow=False)
     assert _files(out) == names and not mismatch and not errors, mismatch
@@ -274,8 +311,15 @@ def test_the_faithful_quick_tables_regenerate_byte_for_byte(cache_dir, tmp_path)
 
 #: what may carry a digit outside the quoted blocks: names, not results (figure, equation and
 #: issue numbers, the ledger's statement ids, K_T groups)
-_NAMES = (r"Figs?\. \d+", r"Eqs?\. \d+", r"issue \d+", r"\b[NMAC]\d+(-[NMAC]?\d+)?\b",
-          r"\bc\d+\b", r"K_T \d+(-\d+)?", r"\b[Tt]est_\w+")
+_NAMES = (
+    r"Figs?\. \d+",
+    r"Eqs?\. \d+",
+    r"issue \d+",
+    r"\b[NMAC]\d+(-[NMAC]?\d+)?\b",
+    r"\bc\d+\b",
+    r"K_T \d+(-\d+)?",
+    r"\b[Tt]est_\w+",
+)
 
 
 def test_every_number_of_the_report_is_a_quote():
@@ -294,8 +338,14 @@ def test_every_number_of_the_report_is_a_quote():
     assert not lines, lines
     # it quotes the ledger, the aggregates and where the runs came from
     names = {m.group("name") for m in _BLOCK.finditer(REPORT.read_text())}
-    assert {"tables/claims_summary.md", "tables/aggregate.md", "tables/provenance.md",
-            "tables/table3.md", "tables/table8.md", "figures/captions.md"} <= names
+    assert {
+        "tables/claims_summary.md",
+        "tables/aggregate.md",
+        "tables/provenance.md",
+        "tables/table3.md",
+        "tables/table8.md",
+        "figures/captions.md",
+    } <= names
     for name in names:
         assert (PUBLISHED / name).is_file(), name
 

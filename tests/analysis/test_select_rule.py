@@ -66,8 +66,11 @@ def test_gaussian_marginal_equals_the_multivariate_normal():
             cov = sigma**2 * np.eye(n) + tau2 * np.ones((n, n))
             for j in range(3):
                 r = x[z == c, j] - x[:, j].mean()
-                want += -0.5 * (n * math.log(2 * math.pi) + np.linalg.slogdet(cov)[1]
-                                + r @ np.linalg.solve(cov, r))
+                want += -0.5 * (
+                    n * math.log(2 * math.pi)
+                    + np.linalg.slogdet(cov)[1]
+                    + r @ np.linalg.solve(cov, r)
+                )
         assert gaussian_log_marginal(x, z, sigma) == pytest.approx(want)
 
 
@@ -109,16 +112,14 @@ def test_the_rule_finds_the_within_cluster_scale_and_the_clusters():
 
 def test_constant_dimensions_do_not_make_every_task_a_context():
     # an isotropic base measure is no sharper than the contexts in flat dimensions
-    ch = choose_sigma_alpha([clusters(s, flat_dims=8).features for s in range(3)], SIGMAS,
-                            ALPHAS)
+    ch = choose_sigma_alpha([clusters(s, flat_dims=8).features for s in range(3)], SIGMAS, ALPHAS)
     ks = ch.num_contexts[ch.sigmas.index(ch.sigma), ch.alphas.index(ch.alpha)]
     assert all(4 <= k <= 6 for k in ks), ks
 
 
 def test_one_cluster_gives_one_context():
     rng = np.random.default_rng(3)
-    ch = choose_sigma_alpha([S * rng.standard_normal((50, 4)) for _ in range(3)], SIGMAS,
-                            ALPHAS)
+    ch = choose_sigma_alpha([S * rng.standard_normal((50, 4)) for _ in range(3)], SIGMAS, ALPHAS)
     ks = ch.num_contexts[ch.sigmas.index(ch.sigma), ch.alphas.index(ch.alpha)]
     assert all(k == 1 for k in ks), ks
     assert 0.7 * S <= ch.sigma <= 1.5 * S
@@ -134,8 +135,11 @@ def test_labels_never_move_the_choice():
     }
     out = {n: select_and_check(v, {1: v}, SIGMAS, ALPHAS) for n, v in variants.items()}
     for n in ("shuffled", "nine clusters"):
-        assert (out[n]["sigma"], out[n]["alpha"], out[n]["score"]) == \
-            (out["true"]["sigma"], out["true"]["alpha"], out["true"]["score"])
+        assert (out[n]["sigma"], out[n]["alpha"], out[n]["score"]) == (
+            out["true"]["sigma"],
+            out["true"]["alpha"],
+            out["true"]["score"],
+        )
         assert out[n]["check"]["1"]["K_T"] == out["true"]["check"]["1"]["K_T"]
     # ... while the reported check does read them
     assert out["true"]["check"]["1"]["ari_mean"] == 1.0

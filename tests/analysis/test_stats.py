@@ -53,8 +53,9 @@ def test_the_percentile_bootstrap_the_tables_used_covers_far_less():
     rng = np.random.default_rng(1)
     for n, below in ((3, 0.80), (5, 0.90)):
         x = rng.normal(0.0, 1.0, size=(2_000, n))
-        cov = np.mean([lo <= 0 <= hi for lo, hi in
-                       (percentile_bootstrap(r, samples=2_000) for r in x)])
+        cov = np.mean(
+            [lo <= 0 <= hi for lo, hi in (percentile_bootstrap(r, samples=2_000) for r in x)]
+        )
         print(f"percentile bootstrap, normal, n={n}: coverage {100 * cov:.1f}%")
         assert cov < below
 
@@ -103,7 +104,8 @@ def test_welch_and_paired_match_scipy():
     assert paired(x, y).p == pytest.approx(st.ttest_rel(x, y).pvalue)
     # a null other than 0 (non-inferiority): the test of a difference of -1
     assert welch(a, b, null=-1.0).p == pytest.approx(
-        st.ttest_ind(a + 1.0, b, equal_var=False).pvalue)
+        st.ttest_ind(a + 1.0, b, equal_var=False).pvalue
+    )
     assert one_sample([4, 4, 5, 4], 4.0).p == pytest.approx(st.ttest_1samp([4, 4, 5, 4], 4).pvalue)
     # too few runs: an effect, no interval, no test
     e = welch([1.0], [2.0, 3.0])

@@ -113,8 +113,12 @@ def surrogate(policy, ro, adv, old_log_prob, clip=0.2):
     obs = torch.from_numpy(ro.obs[ro.mask].astype(np.float32))
     act = torch.from_numpy(ro.actions[ro.mask].astype(np.float32))
     with torch.no_grad():
-        loss, _ = clipped_surrogate(policy.log_prob(obs, act, 0), old_log_prob,
-                                    torch.from_numpy(adv.astype(np.float32)), clip)
+        loss, _ = clipped_surrogate(
+            policy.log_prob(obs, act, 0),
+            old_log_prob,
+            torch.from_numpy(adv.astype(np.float32)),
+            clip,
+        )
     return -loss.item()
 
 
@@ -150,8 +154,16 @@ def test_update_improves_the_surrogate_and_runs_the_extra_loss_every_epoch():
     after = surrogate(policy, ro, adv, old)
     assert after > before + 0.01
     assert len(calls) == cfg.epochs and calls[0] == (ro.num_steps, 4)
-    assert set(logs) >= {"loss_rl", "loss_total", "approx_kl", "clip_fraction", "entropy",
-                         "grad_norm", "baseline_explained_variance", "loss_extra"}
+    assert set(logs) >= {
+        "loss_rl",
+        "loss_total",
+        "approx_kl",
+        "clip_fraction",
+        "entropy",
+        "grad_norm",
+        "baseline_explained_variance",
+        "loss_extra",
+    }
     assert all(isinstance(v, float) and np.isfinite(v) for v in logs.values())
     assert logs["approx_kl"] > 0
     # 5 steps of Adam at lr 1e-3 stay near the old policy: the clip keeps rho within reach
@@ -216,9 +228,14 @@ def reference_ppo(policy, ro, cfg, head=0):
         n = int(m[:, j].sum())
         for t in range(n):
             g[t, j] = sum(cfg.gamma ** (u - t) * ro.rewards[u, j] for u in range(t, n))
-    rows = [np.concatenate([ro.obs[t, j], ro.obs[t, j] ** 2,
-                            [t / 100, (t / 100) ** 2, (t / 100) ** 3, 1.0]])
-            for t in range(h) for j in range(b) if m[t, j]]
+    rows = [
+        np.concatenate(
+            [ro.obs[t, j], ro.obs[t, j] ** 2, [t / 100, (t / 100) ** 2, (t / 100) ** 3, 1.0]]
+        )
+        for t in range(h)
+        for j in range(b)
+        if m[t, j]
+    ]
     x, y = np.array(rows), g[m]
     w = np.linalg.solve(x.T @ x + cfg.baseline_ridge * np.eye(x.shape[1]), x.T @ y)
     v = x @ w
@@ -232,16 +249,23 @@ def reference_ppo(policy, ro, cfg, head=0):
 
     def log_prob(p):
         hd = p.heads[head]
-        z = torch.relu(torch.relu(obs @ p.trunk.weight.T + p.trunk.bias) @ hd.fc.weight.T
-                       + hd.fc.bias)
-        return torch.distributions.Normal(z @ hd.out.weight.T + hd.out.bias,
-                                          hd.log_std.exp()).log_prob(act).sum(-1)
+        z = torch.relu(
+            torch.relu(obs @ p.trunk.weight.T + p.trunk.bias) @ hd.fc.weight.T + hd.fc.bias
+        )
+        return (
+            torch.distributions.Normal(z @ hd.out.weight.T + hd.out.bias, hd.log_std.exp())
+            .log_prob(act)
+            .sum(-1)
+        )
 
     with torch.no_grad():
         old = log_prob(ref)
     params = list(ref.parameters())
-    opt = (torch.optim.Adam(params, lr=cfg.lr) if cfg.optimizer == "adam"
-           else torch.optim.SGD(params, lr=cfg.lr))
+    opt = (
+        torch.optim.Adam(params, lr=cfg.lr)
+        if cfg.optimizer == "adam"
+        else torch.optim.SGD(params, lr=cfg.lr)
+    )
     for _ in range(cfg.epochs):
         rho = torch.exp(log_prob(ref) - old)
         surr = torch.minimum(rho * a, torch.clamp(rho, 1 - cfg.clip, 1 + cfg.clip) * a)
@@ -257,11 +281,21 @@ def reference_ppo(policy, ro, cfg, head=0):
         with torch.no_grad():
             kl = ((rho - 1) - torch.log(rho)).mean().item()
             frac = ((rho - 1).abs() > cfg.clip).float().mean().item()
-    ent = torch.distributions.Normal(torch.zeros(policy.act_dim),
-                                     ref.heads[head].log_std.detach().exp()).entropy().sum()
-    return ref, {"loss_rl": loss.item(), "approx_kl": kl, "clip_fraction": frac,
-                 "grad_norm": norm.item(), "entropy": ent.item(),
-                 "baseline_explained_variance": explained}
+    ent = (
+        torch.distributions.Normal(
+            torch.zeros(policy.act_dim), ref.heads[head].log_std.detach().exp()
+        )
+        .entropy()
+        .sum()
+    )
+    return ref, {
+        "loss_rl": loss.item(),
+        "approx_kl": kl,
+        "clip_fraction": frac,
+        "grad_norm": norm.item(),
+        "entropy": ent.item(),
+        "baseline_explained_variance": explained,
+    }
 
 
 def assert_same_params(a, b, atol=1e-5):
@@ -269,16 +303,25 @@ def assert_same_params(a, b, atol=1e-5):
         assert torch.allclose(x, y, atol=atol, rtol=1e-4), name
 
 
-@pytest.mark.parametrize("kw", [
-    # SGD makes every piece visible in the parameters: a clipped gradient, a moved ratio
-    dict(optimizer="sgd", lr=2.0, epochs=4, clip=0.2, max_grad_norm=0.5),
-    dict(optimizer="sgd", lr=0.5, epochs=3, clip=0.1, max_grad_norm=0.0,
-         normalize_advantages=False),
-    dict(optimizer="sgd", lr=3.0, epochs=3, clip=0.3, max_grad_norm=2.0),
-    # a strong ridge leaves the residuals a non-zero mean: the normalisation must centre them
-    dict(optimizer="sgd", lr=2.0, epochs=2, clip=0.2, max_grad_norm=0.5, baseline_ridge=100.0),
-    dict(),  # the defaults: Adam 1e-3, 5 epochs, clip 0.2, max_grad_norm 1.0
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        # SGD makes every piece visible in the parameters: a clipped gradient, a moved ratio
+        dict(optimizer="sgd", lr=2.0, epochs=4, clip=0.2, max_grad_norm=0.5),
+        dict(
+            optimizer="sgd",
+            lr=0.5,
+            epochs=3,
+            clip=0.1,
+            max_grad_norm=0.0,
+            normalize_advantages=False,
+        ),
+        dict(optimizer="sgd", lr=3.0, epochs=3, clip=0.3, max_grad_norm=2.0),
+        # a strong ridge leaves the residuals a non-zero mean: the normalisation must centre them
+        dict(optimizer="sgd", lr=2.0, epochs=2, clip=0.2, max_grad_norm=0.5, baseline_ridge=100.0),
+        dict(),  # the defaults: Adam 1e-3, 5 epochs, clip 0.2, max_grad_norm 1.0
+    ],
+)
 def test_update_matches_the_reference(kw):
     # kills: the ratio (sign, old log-prob refreshed per epoch), the clip range, min vs max,
     # the advantage sign, its normalisation, the baseline, the epochs, the gradient clip and
@@ -315,13 +358,20 @@ def test_gradient_norm_is_clipped_every_epoch():
     ro = make_rollout(h=12, b=4, d=3, seed=6)
     ro.rewards = ro.rewards * 100
     lr, max_norm, epochs = 0.01, 0.1, 3
-    cfg = PPOConfig(name="ppo", optimizer="sgd", lr=lr, epochs=epochs, max_grad_norm=max_norm,
-                    normalize_advantages=False)
+    cfg = PPOConfig(
+        name="ppo",
+        optimizer="sgd",
+        lr=lr,
+        epochs=epochs,
+        max_grad_norm=max_norm,
+        normalize_advantages=False,
+    )
     before = [p.detach().clone() for p in policy.parameters()]
     logs = PPO(cfg, policy).update(ro, 0)
     assert logs["grad_norm"] > 10 * max_norm  # reported before clipping
-    step = torch.sqrt(sum(((p.detach() - q) ** 2).sum()
-                          for p, q in zip(policy.parameters(), before, strict=True)))
+    step = torch.sqrt(
+        sum(((p.detach() - q) ** 2).sum() for p, q in zip(policy.parameters(), before, strict=True))
+    )
     # each epoch moves by exactly lr * max_norm; the directions barely change at this lr
     assert lr * max_norm * epochs * 0.9 < step.item() <= lr * max_norm * epochs * 1.0001
 
@@ -388,7 +438,8 @@ def test_explained_variance_with_constant_and_small_returns(scale):
         assert 0 < g.var() < 1
         _, want = reference_ppo(MultiHeadPolicy(3, 2, hidden=16), ro, cfg)
         assert logs["baseline_explained_variance"] == pytest.approx(
-            want["baseline_explained_variance"], rel=1e-4)
+            want["baseline_explained_variance"], rel=1e-4
+        )
     assert all(np.isfinite(v) for v in logs.values())
 
 
@@ -411,8 +462,7 @@ def test_training_one_head_leaves_a_head_without_gradient_alone(name):
     head0 = [p.detach().clone() for p in policy.heads[0].parameters()]
     trunk = policy.trunk.weight.detach().clone()
     algo.update(ro, 1)
-    assert all(torch.equal(p, q) for p, q in zip(policy.heads[0].parameters(), head0,
-                                                 strict=True))
+    assert all(torch.equal(p, q) for p, q in zip(policy.heads[0].parameters(), head0, strict=True))
     assert not torch.equal(policy.trunk.weight, trunk)
 
 

@@ -68,8 +68,7 @@ def reference_step(policy, ro, head, gamma, lr, max_norm, extra=None):
     loss = loss_rl + (extra(ref, obs) if extra else 0.0)
     params = list(ref.parameters())
     grads = torch.autograd.grad(loss, params, allow_unused=True)
-    grads = [torch.zeros_like(p) if gr is None else gr for p, gr in zip(params, grads,
-                                                                        strict=True)]
+    grads = [torch.zeros_like(p) if gr is None else gr for p, gr in zip(params, grads, strict=True)]
     norm = torch.sqrt(sum((gr**2).sum() for gr in grads))
     coef = min(1.0, max_norm / (float(norm) + 1e-6))
     with torch.no_grad():
@@ -101,8 +100,9 @@ def test_flat_steps_keep_exactly_the_valid_steps_in_order():
     assert obs.dtype == torch.float32 and act.dtype == torch.float32
     assert obs.shape == (ro.num_steps, 3) and act.shape == (ro.num_steps, 2)
     assert np.array_equal(m, ro.mask)
-    assert np.allclose(obs.numpy(), ro.obs[ro.mask]) and np.allclose(act.numpy(),
-                                                                      ro.actions[ro.mask])
+    assert np.allclose(obs.numpy(), ro.obs[ro.mask]) and np.allclose(
+        act.numpy(), ro.actions[ro.mask]
+    )
 
 
 # ---- the update ------------------------------------------------------------------------------
@@ -154,8 +154,9 @@ def test_gradient_is_clipped_to_max_grad_norm():
     logs = Reinforce(cfg(lr=lr, max_grad_norm=max_norm), policy).update(ro, 0)
     assert norm > 10 * max_norm
     assert logs["grad_norm"] == pytest.approx(norm, rel=1e-4)  # before clipping
-    step = torch.sqrt(sum(((p.detach() - b) ** 2).sum()
-                          for p, b in zip(policy.parameters(), before, strict=True)))
+    step = torch.sqrt(
+        sum(((p.detach() - b) ** 2).sum() for p, b in zip(policy.parameters(), before, strict=True))
+    )
     assert step.item() == pytest.approx(lr * max_norm, rel=1e-3)
     assert_same_params(policy, ref)
 
@@ -196,15 +197,22 @@ def test_extra_loss_is_added_to_the_gradient_and_logged():
         return 0.3 * policy.heads[0].out.bias.pow(2).sum() + 0.7, {"loss_distill": 1.25}
 
     ref, loss_rl, loss, _ = reference_step(
-        policy, ro, 0, 0.95, 0.02, 1e9,
-        extra=lambda p, o: 0.3 * p.heads[0].out.bias.pow(2).sum() + 0.7)
+        policy,
+        ro,
+        0,
+        0.95,
+        0.02,
+        1e9,
+        extra=lambda p, o: 0.3 * p.heads[0].out.bias.pow(2).sum() + 0.7,
+    )
     logs = Reinforce(cfg(max_grad_norm=1e9), policy).update(ro, 0, extra)
     assert_same_params(policy, ref)
     assert logs["loss_distill"] == 1.25
     assert logs["loss_total"] == pytest.approx(loss, rel=1e-5)
     assert logs["loss_rl"] == pytest.approx(loss_rl, rel=1e-5)
-    assert len(seen) == 1 and torch.allclose(seen[0],
-                                             torch.tensor(ro.obs[ro.mask], dtype=torch.float32))
+    assert len(seen) == 1 and torch.allclose(
+        seen[0], torch.tensor(ro.obs[ro.mask], dtype=torch.float32)
+    )
 
 
 def test_new_head_is_trained_after_add_params():
@@ -229,6 +237,7 @@ def test_make_optimizer_and_make_algo():
     policy = MultiHeadPolicy(3, 2, hidden=8)
     assert type(make_algo(cfg(), policy)) is Reinforce
     from dacorl.config import PPOConfig
+
     assert type(make_algo(PPOConfig(name="ppo"), policy)) is PPO
     with pytest.raises(ValueError, match="algo must be one of: reinforce, ppo"):
         make_algo(AlgoConfig(name="a2c"), policy)

@@ -36,9 +36,17 @@ def test_required_groups_and_pinned_keys():
     assert {"paper", "quick", "smoke"} <= set(options("protocol"))
     cfg = cfg_for()
     assert cfg.head_init.name == "nearest_head" and cfg.protocol.name == "quick"
-    for key in ["seed", "tasks.seed", "tasks.num_tasks", "protocol.iterations_per_task",
-                "protocol.eval_every", "context.alpha", "context.sigma", "method.kd_lambda",
-                "eval.episodes"]:
+    for key in [
+        "seed",
+        "tasks.seed",
+        "tasks.num_tasks",
+        "protocol.iterations_per_task",
+        "protocol.eval_every",
+        "context.alpha",
+        "context.sigma",
+        "method.kd_lambda",
+        "eval.episodes",
+    ]:
         assert OmegaConf.select(cfg, key) is not None, key
 
 
@@ -67,28 +75,35 @@ def test_typos_and_wrong_types_fail_at_compose():
         cfg_for("method=dacorl", "method.long_window=5")
 
 
-@pytest.mark.parametrize("override,key", [
-    ("context.alpha=-0.1", "context.alpha"),
-    ("context.sigma=0", "context.sigma"),
-    ("method.kd_lambda=1.5", "method.kd_lambda"),
-    ("protocol.eval_every=7", "protocol.eval_every"),
-    ("tasks.num_tasks=60", "tasks.num_tasks"),
-])
+@pytest.mark.parametrize(
+    "override,key",
+    [
+        ("context.alpha=-0.1", "context.alpha"),
+        ("context.sigma=0", "context.sigma"),
+        ("method.kd_lambda=1.5", "method.kd_lambda"),
+        ("protocol.eval_every=7", "protocol.eval_every"),
+        ("tasks.num_tasks=60", "tasks.num_tasks"),
+    ],
+)
 def test_validate_names_the_key(override, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         validate(cfg_for(override))
 
 
-@pytest.mark.parametrize("overrides,needle", [
-    (["env=navigation_type9"], "navigation_type1"),  # lists the options
-    (["method=foo"], "dacorl"),
-    (["context.alpha=-1"], "context.alpha must be >= 0"),
-    (["context.sigma=0"], "context.sigma must be > 0"),
-    (["method.kd_lambda=2"], "method.kd_lambda must be in [0, 1]"),
-    (["protocol.eval_every=3"], "protocol.eval_every must be a divisor"),
-])
-def test_bad_input_stops_with_one_line_and_leaves_no_run_dir(run_train, tmp_path, overrides,
-                                                              needle):
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["env=navigation_type9"], "navigation_type1"),  # lists the options
+        (["method=foo"], "dacorl"),
+        (["context.alpha=-1"], "context.alpha must be >= 0"),
+        (["context.sigma=0"], "context.sigma must be > 0"),
+        (["method.kd_lambda=2"], "method.kd_lambda must be in [0, 1]"),
+        (["protocol.eval_every=3"], "protocol.eval_every must be a divisor"),
+    ],
+)
+def test_bad_input_stops_with_one_line_and_leaves_no_run_dir(
+    run_train, tmp_path, overrides, needle
+):
     run_dir = tmp_path / "run"
     proc = run_train(*overrides, "protocol=smoke", f"hydra.run.dir={run_dir}", check=False)
     assert proc.returncode != 0
@@ -103,6 +118,7 @@ def test_non_writable_output_dir(run_train, tmp_path):
     locked.chmod(0o500)
     try:
         import os
+
         if os.access(locked, os.W_OK):  # root ignores permission bits
             target = "/proc/dacorl_run"
         else:
@@ -116,23 +132,37 @@ def test_non_writable_output_dir(run_train, tmp_path):
 
 
 def test_bad_value_in_a_sweep_job_leaves_no_job_dir(run_train, tmp_path):
-    proc = run_train("-m", "protocol=smoke", "context.alpha=-1",
-                     f"hydra.sweep.dir={tmp_path / 'sweep'}", check=False)
+    proc = run_train(
+        "-m",
+        "protocol=smoke",
+        "context.alpha=-1",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}",
+        check=False,
+    )
     assert proc.returncode != 0 and "context.alpha must be >= 0" in proc.stderr
     assert not any((tmp_path / "sweep").glob("*/summary.json"))
     assert not any(p.is_dir() for p in (tmp_path / "sweep").glob("0_*"))
 
 
-@pytest.mark.parametrize("overrides,key", [
-    (["context.alpha=nan"], "context.alpha"), (["context.sigma=inf"], "context.sigma"),
-    (["algo.lr=nan"], "algo.lr"), (["tasks.cluster_std=nan"], "tasks.cluster_std"),
-    (["algo.gamma=2"], "algo.gamma"), (["algo.gamma=0"], "algo.gamma"),
-    (["algo.hidden=0"], "algo.hidden"), (["seed=-1"], "seed"), (["seed=4294967296"], "seed"),
-    (["tasks.seed=-3"], "tasks.seed"), (["env=hopper", "algo.clip=0"], "algo.clip"),
-    (["env=hopper", "algo.gae_lambda=1.5"], "algo.gae_lambda"),
-    (["method=cdkd", "method.num_contexts=0"], "method.num_contexts"),
-    (["method=cdkd", "method.num_contexts=many"], "method.num_contexts"),
-])
+@pytest.mark.parametrize(
+    "overrides,key",
+    [
+        (["context.alpha=nan"], "context.alpha"),
+        (["context.sigma=inf"], "context.sigma"),
+        (["algo.lr=nan"], "algo.lr"),
+        (["tasks.cluster_std=nan"], "tasks.cluster_std"),
+        (["algo.gamma=2"], "algo.gamma"),
+        (["algo.gamma=0"], "algo.gamma"),
+        (["algo.hidden=0"], "algo.hidden"),
+        (["seed=-1"], "seed"),
+        (["seed=4294967296"], "seed"),
+        (["tasks.seed=-3"], "tasks.seed"),
+        (["env=hopper", "algo.clip=0"], "algo.clip"),
+        (["env=hopper", "algo.gae_lambda=1.5"], "algo.gae_lambda"),
+        (["method=cdkd", "method.num_contexts=0"], "method.num_contexts"),
+        (["method=cdkd", "method.num_contexts=many"], "method.num_contexts"),
+    ],
+)
 def test_non_finite_and_out_of_range_values_are_refused_by_name(overrides, key):
     with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')} must be"):
         validate(cfg_for(*overrides))
@@ -147,29 +177,50 @@ def test_cdkd_takes_auto_or_a_fixed_k():
 def test_a_refused_sweep_job_never_deletes_a_finished_run(run_train, tmp_path):
     import shutil
 
-    fixture = (CONF.parent / "tests/fixtures/runs/table1_navigation/smoke/navigation_type1"
-               / "dacorl/seed0")
+    fixture = (
+        CONF.parent
+        / "tests/fixtures/runs/table1_navigation/smoke/navigation_type1"
+        / "dacorl/seed0"
+    )
     job = tmp_path / "sweep" / "0_navigation_type1_dacorl_seed0"
     shutil.copytree(fixture, job)
     before = (job / "summary.json").read_bytes()
-    proc = run_train("-m", "protocol=smoke", "seed=0,1", "eval.episodes=0",
-                     f"hydra.sweep.dir={tmp_path / 'sweep'}", check=False)
+    proc = run_train(
+        "-m",
+        "protocol=smoke",
+        "seed=0,1",
+        "eval.episodes=0",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}",
+        check=False,
+    )
     assert proc.returncode != 0 and "eval.episodes must be >= 1" in proc.stderr
     assert (job / "summary.json").read_bytes() == before  # the finished run is still there
     assert (job / "metrics.mcap").exists()
 
 
-@pytest.mark.parametrize("override,key", [("method.variant=foo", "method.variant"),
-                                          ("method.target=x", "method.target"),
-                                          ("method.sigma=0", "method.sigma"),
-                                          ("method.window=0", "method.window")])
+@pytest.mark.parametrize(
+    "override,key",
+    [
+        ("method.variant=foo", "method.variant"),
+        ("method.target=x", "method.target"),
+        ("method.sigma=0", "method.sigma"),
+        ("method.window=0", "method.window"),
+    ],
+)
 def test_llirl_keys_are_checked_before_any_work(override, key):
     with pytest.raises(ConfigError, match=rf"^{key.replace('.', r'[.]')} must be"):
         validate(cfg_for("method=llirl", override))
 
 
-@pytest.mark.parametrize("group,schema", [("env", "env_schema"), ("method", "method_schema"),
-                                          ("algo", "ppo_schema"), ("protocol", "protocol_schema")])
+@pytest.mark.parametrize(
+    "group,schema",
+    [
+        ("env", "env_schema"),
+        ("method", "method_schema"),
+        ("algo", "ppo_schema"),
+        ("protocol", "protocol_schema"),
+    ],
+)
 def test_schemas_are_not_options_of_their_groups(tmp_path, run_train, group, schema):
     # the typed schemas live in the schema/<group> groups: `env=env_schema` is no option
     from hydra.core.config_store import ConfigStore

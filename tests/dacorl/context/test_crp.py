@@ -140,9 +140,11 @@ def test_posterior_by_hand_with_two_contexts_and_counts():
     det._m.append(1.0)
     x = np.array([1.2, 0.5])
     mu0 = det.centroids[0]
-    logw = [np.log(2.0) - ((x - mu0) ** 2).sum() / (2 * sigma**2),
-            np.log(1.0) - ((x - np.array([2.0, 0.0])) ** 2).sum() / (2 * sigma**2),
-            np.log(alpha)]
+    logw = [
+        np.log(2.0) - ((x - mu0) ** 2).sum() / (2 * sigma**2),
+        np.log(1.0) - ((x - np.array([2.0, 0.0])) ** 2).sum() / (2 * sigma**2),
+        np.log(alpha),
+    ]
     w = np.exp(logw)
     assert np.allclose(det.posterior(x), w / w.sum())
 

@@ -31,18 +31,24 @@ def exploration(obs: np.ndarray, steps: np.ndarray) -> Exploration:
     h = obs.shape[0] - 1
     mask = np.arange(h)[:, None] < steps[None, :]
     last = obs[steps, np.arange(obs.shape[1])]
-    ro = Rollout(obs[:h], np.zeros((h, obs.shape[1], 1)), np.zeros((h, obs.shape[1])), mask,
-                 last)
-    feat = ((obs[:h] * mask[..., None]).sum(axis=(0, 1)) + last.sum(axis=0)) / (mask.sum()
-                                                                              + len(last))
+    ro = Rollout(obs[:h], np.zeros((h, obs.shape[1], 1)), np.zeros((h, obs.shape[1])), mask, last)
+    feat = ((obs[:h] * mask[..., None]).sum(axis=(0, 1)) + last.sum(axis=0)) / (
+        mask.sum() + len(last)
+    )
     return Exploration(feat[None], ro, obs.shape[1])
 
 
-def synthetic_task(rng, value: float, noise_std: float, n_steps: int = 30,
-                   episodes: int = 4) -> Exploration:
+def synthetic_task(
+    rng, value: float, noise_std: float, n_steps: int = 30, episodes: int = 4
+) -> Exploration:
     """dim 0: the task (constant within it); dim 1: observation noise of std noise_std."""
-    obs = np.stack([np.full((n_steps + 1, episodes), value),
-                    rng.normal(0, noise_std, (n_steps + 1, episodes))], axis=-1)
+    obs = np.stack(
+        [
+            np.full((n_steps + 1, episodes), value),
+            rng.normal(0, noise_std, (n_steps + 1, episodes)),
+        ],
+        axis=-1,
+    )
     return exploration(obs, rng.integers(n_steps // 2, n_steps + 1, episodes))
 
 
@@ -56,8 +62,9 @@ def test_task_moments_are_the_pooled_observations_of_the_feature():
     obs = rng.normal(size=(11, 3, 2))
     steps = np.array([10, 4, 7])
     e = exploration(obs, steps)
-    pooled = np.concatenate([obs[:s, b] for b, s in enumerate(steps)]
-                            + [obs[s, b][None] for b, s in enumerate(steps)])
+    pooled = np.concatenate(
+        [obs[:s, b] for b, s in enumerate(steps)] + [obs[s, b][None] for b, s in enumerate(steps)]
+    )
     n, mean, m2 = task_moments(e, 0)
     assert n == len(pooled) == steps.sum() + 3
     assert np.allclose(mean, pooled.mean(axis=0)) and np.allclose(mean, e.features[0])
@@ -83,12 +90,13 @@ def test_the_scale_uses_only_the_tasks_seen_so_far():
     det_a, det_b = StandardizedCRPDetector(0.01, 0.3), StandardizedCRPDetector(0.01, 0.3)
     za = run(det_a, first + later_a)
     zb = run(det_b, first + later_b[::-1])
-    assert za[:len(first)] == zb[:len(first)]
+    assert za[: len(first)] == zb[: len(first)]
     # the scale after the first tasks is their pooled observations' std, nothing more
     det = StandardizedCRPDetector(0.01, 0.3)
     run(det, first)
-    pooled = np.concatenate([np.concatenate([e.rollout.obs[e.rollout.mask], e.rollout.last_obs])
-                             for e in first])
+    pooled = np.concatenate(
+        [np.concatenate([e.rollout.obs[e.rollout.mask], e.rollout.last_obs]) for e in first]
+    )
     assert np.allclose(det.scale, pooled.std(axis=0), rtol=1e-12)
     assert not np.allclose(det_b.scale, det.scale)
 
@@ -160,6 +168,9 @@ def test_options_and_bad_values():
         ok = compose("config", overrides=["env=hopper", "context.features=standardized"])
         bad = compose("config", overrides=["context.features=zscore"])
     validate(ok)
-    with pytest.raises(ConfigError, match=r"^context.features must be one of mean, "
-                                          r"standardized \(got 'zscore'\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^context.features must be one of mean, "
+        r"standardized \(got 'zscore'\)$",
+    ):
         validate(bad)

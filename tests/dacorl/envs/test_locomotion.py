@@ -23,8 +23,11 @@ ROOT = Path(__file__).resolve().parents[3]
 ENVS = ("hopper", "halfcheetah", "ant")
 RAW_DIMS = {"hopper": 11, "halfcheetah": 20, "ant": 111}
 GYM_V5 = {"hopper": "Hopper-v5", "halfcheetah": "HalfCheetah-v5", "ant": "Ant-v5"}
-OUR_IDS = {"hopper": "dacorl/HopperVel-v0", "halfcheetah": "dacorl/HalfCheetahVel-v0",
-           "ant": "dacorl/AntVel-v0"}
+OUR_IDS = {
+    "hopper": "dacorl/HopperVel-v0",
+    "halfcheetah": "dacorl/HalfCheetahVel-v0",
+    "ant": "dacorl/AntVel-v0",
+}
 
 
 @pytest.fixture(scope="module")
@@ -35,9 +38,12 @@ def families():
 def dynamics(family, goals, seed=0) -> LocomotionDynamics:
     """The simulator with one ``MjData`` per episode (what the gymnasium env steps); the
     family's batched one is checked against it in test_locomotion_batch.py."""
-    return LocomotionDynamics(family.name, family.model,
-                              np.asarray(goals, dtype=float).reshape(-1, 1),
-                              np.random.default_rng(seed))
+    return LocomotionDynamics(
+        family.name,
+        family.model,
+        np.asarray(goals, dtype=float).reshape(-1, 1),
+        np.random.default_rng(seed),
+    )
 
 
 # ---- dimensions ------------------------------------------------------------------------------
@@ -116,8 +122,11 @@ def test_reward_is_the_velocity_tracking_formula(families, name):
         _, r, _ = dyn.step(rng.uniform(-1, 1, (3, fam.act_dim)), np.ones(3, dtype=bool))
         after = np.array([x(d) for d in dyn.datas])
         v = (after - before) / dt
-        want = {"hopper": 1 - 4 * np.abs(v - goals), "halfcheetah": -np.abs(v - goals),
-                "ant": 1 - 3 * np.abs(v - goals)}[name]
+        want = {
+            "hopper": 1 - 4 * np.abs(v - goals),
+            "halfcheetah": -np.abs(v - goals),
+            "ant": 1 - 3 * np.abs(v - goals),
+        }[name]
         assert np.allclose(r, want, rtol=0, atol=1e-12)
         assert np.abs(v).max() > 0  # the bodies do move
 
@@ -192,8 +201,14 @@ def test_hopper_termination_is_the_gymnasium_healthy_check(families):
 def test_ant_terminates_outside_the_height_range(families):
     dyn = dynamics(families["ant"], [0.2])
     dyn.reset()
-    for z, done in ((0.19, True), (0.2, False), (0.75, False), (1.0, False), (1.01, True),
-                    (np.nan, True)):
+    for z, done in (
+        (0.19, True),
+        (0.2, False),
+        (0.75, False),
+        (1.0, False),
+        (1.01, True),
+        (np.nan, True),
+    ):
         dyn.qpos[0, 2] = z
         assert bool(dyn.terminated()[0]) == done, z
 
@@ -255,7 +270,7 @@ def test_batched_rows_equal_single_episodes(families):
         a = rng.uniform(-1, 1, (2, 3))
         obs, r, _ = batch.step(a, np.ones(2, dtype=bool))
         for b, s in enumerate(singles):
-            o1, r1, _ = s.step(a[b:b + 1], np.ones(1, dtype=bool))
+            o1, r1, _ = s.step(a[b : b + 1], np.ones(1, dtype=bool))
             assert np.array_equal(o1[0], obs[b]) and r1[0] == r[b]
 
 
@@ -289,8 +304,11 @@ def test_gym_env_follows_gymnasium_mujoco_conventions(name):
     assert u.frame_skip == ref.frame_skip == {"hopper": 4, "halfcheetah": 5, "ant": 5}[name]
     assert u.dt == ref.dt == u._dyn.dt == u.model.opt.timestep * u.frame_skip
     assert u.metadata == ref.metadata  # render modes and render_fps
-    assert u.metadata["render_fps"] == round(1 / u.dt) == {"hopper": 125, "halfcheetah": 20,
-                                                           "ant": 20}[name]
+    assert (
+        u.metadata["render_fps"]
+        == round(1 / u.dt)
+        == {"hopper": 125, "halfcheetah": 20, "ant": 20}[name]
+    )
     assert LocomotionEnv.metadata["render_modes"] == ref.metadata["render_modes"]  # make reads it
     assert u.render_mode is None
     env.reset(seed=0)
@@ -332,7 +350,8 @@ def test_gym_env_set_state_then_step_measures_from_the_state_set():
     o, r, *_, info = ours.step(act)
     o_ref, *_, info_ref = ref.step(act)
     assert np.array_equal(o, o_ref) and info["x_velocity"] == pytest.approx(
-        info_ref["x_velocity"], abs=1e-9)
+        info_ref["x_velocity"], abs=1e-9
+    )
     assert r == pytest.approx(1 - 4 * abs(info_ref["x_velocity"] - 0.5), abs=1e-9)
 
 
@@ -375,11 +394,20 @@ mujoco.mj_step(hop, d)
 
 
 def _run_in(tmp: Path, setup: str) -> subprocess.CompletedProcess:
-    code = _WARN_SCRIPT.format(setup=setup, xml=os.path.join(ASSETS, "half_cheetah.xml"),
-                               hopper=os.path.join(ASSETS, "hopper.xml"))
+    code = _WARN_SCRIPT.format(
+        setup=setup,
+        xml=os.path.join(ASSETS, "half_cheetah.xml"),
+        hopper=os.path.join(ASSETS, "hopper.xml"),
+    )
     tmp.mkdir()
-    return subprocess.run([sys.executable, "-c", code], cwd=tmp, capture_output=True,
-                          text=True, timeout=60, check=True)
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
 
 
 def test_no_mujoco_log_file_in_the_working_directory(tmp_path):
@@ -388,8 +416,10 @@ def test_no_mujoco_log_file_in_the_working_directory(tmp_path):
     log = (tmp_path / "plain" / "MUJOCO_LOG.TXT").read_text()
     assert "settotalmass" in log and "unstable" in log
     # Building any locomotion family (as the runner does) switches the file log off.
-    _run_in(tmp_path / "dacorl", "from dacorl.envs.locomotion import LocomotionFamily\n"
-                                 "LocomotionFamily('halfcheetah')")
+    _run_in(
+        tmp_path / "dacorl",
+        "from dacorl.envs.locomotion import LocomotionFamily\nLocomotionFamily('halfcheetah')",
+    )
     assert list((tmp_path / "dacorl").iterdir()) == []
 
 
@@ -407,10 +437,18 @@ def test_env_config_selects_ppo_and_locomotion(name):
 
 
 SMOKE = [(e, m) for e in ENVS for m in ("dacorl", "naive")]
-SHORT = ["protocol=smoke", "tasks.num_tasks=3", "tasks.num_unseen=1",
-         "protocol.iterations_per_task=2", "protocol.eval_every=1", "eval.episodes=1",
-         "eval.generalization_episodes=1", "context.feature_episodes=4", "algo.batch_episodes=8",
-         "progress=false"]
+SHORT = [
+    "protocol=smoke",
+    "tasks.num_tasks=3",
+    "tasks.num_unseen=1",
+    "protocol.iterations_per_task=2",
+    "protocol.eval_every=1",
+    "eval.episodes=1",
+    "eval.generalization_episodes=1",
+    "context.feature_episodes=4",
+    "algo.batch_episodes=8",
+    "progress=false",
+]
 
 
 @pytest.fixture(scope="module")
@@ -423,10 +461,20 @@ def smoke_runs(tmp_path_factory):
     procs = {}
     for e, m in SMOKE:
         run_dir = base / f"{e}_{m}"
-        cmd = [sys.executable, str(ROOT / "launch" / "train.py"), f"env={e}", f"method={m}",
-               *SHORT, f"hydra.run.dir={run_dir}"]
-        procs[(e, m)] = (subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
-                                          stderr=subprocess.PIPE, text=True), run_dir)
+        cmd = [
+            sys.executable,
+            str(ROOT / "launch" / "train.py"),
+            f"env={e}",
+            f"method={m}",
+            *SHORT,
+            f"hydra.run.dir={run_dir}",
+        ]
+        procs[(e, m)] = (
+            subprocess.Popen(
+                cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            ),
+            run_dir,
+        )
     out = {}
     for key, (p, run_dir) in procs.items():
         _, err = p.communicate(timeout=300)

@@ -23,8 +23,9 @@ def _pair(family, n, seed):
 
 
 def test_the_family_batches_hopper_and_halfcheetah_but_not_ant(family):
-    assert isinstance(family.make_dynamics(np.zeros((2, 1)), np.random.default_rng(0)),
-                      BatchLocomotionDynamics)
+    assert isinstance(
+        family.make_dynamics(np.zeros((2, 1)), np.random.default_rng(0)), BatchLocomotionDynamics
+    )
     ant = LocomotionFamily("ant").make_dynamics(np.zeros((2, 1)), np.random.default_rng(0))
     assert type(ant) is LocomotionDynamics
     with pytest.raises(ValueError):
@@ -75,7 +76,8 @@ def test_rollouts_are_identical_through_the_augmented_batch(family):
         env = AugmentedBatch(family, np.full((6, 1), 0.5), perm, rng)
         if not batched:
             env.dynamics = LocomotionDynamics(family.name, family.model, env.params, rng)
-        outs.append(collect(env, lambda o, r=rng: r.normal(size=(len(o), family.act_dim)),
-                            family.horizon))
+        outs.append(
+            collect(env, lambda o, r=rng: r.normal(size=(len(o), family.act_dim)), family.horizon)
+        )
     for f in ("obs", "actions", "rewards", "mask", "last_obs"):
         assert np.array_equal(getattr(outs[0], f), getattr(outs[1], f)), f

@@ -18,8 +18,9 @@ def test_reward_is_distance_after_step_plus_control_cost():
 
 
 def test_actions_are_clipped_per_axis():
-    new, r, _ = navigation_step(np.zeros((1, 2)), np.array([[3.0, -0.5]]), np.ones((1, 2)),
-                                None, 0.0)
+    new, r, _ = navigation_step(
+        np.zeros((1, 2)), np.array([[3.0, -0.5]]), np.ones((1, 2)), None, 0.0
+    )
     assert np.allclose(new, [[0.1, -0.1]])
     assert r[0] == pytest.approx(-np.hypot(0.9, 1.1) - 0.01 * 0.02)
 
@@ -53,13 +54,15 @@ def test_puddle_blocks_the_step_and_type3_penalises_it():
 
 def test_puddle_boundary_counts_as_inside():
     centres = np.array([[[0.2, 0.0], [5, 5], [-5, -5]]])
-    new, _, _ = navigation_step(np.array([[0.0, 0.0]]), np.array([[0.1, 0.0]]),
-                                np.ones((1, 2)), centres, 0.0)
+    new, _, _ = navigation_step(
+        np.array([[0.0, 0.0]]), np.array([[0.1, 0.0]]), np.ones((1, 2)), centres, 0.0
+    )
     assert np.allclose(new, [[0.0, 0.0]])  # distance exactly 0.1 == radius
 
 
-@pytest.mark.parametrize("nav_type,start,param_dim", [(1, (0, 0), 2), (2, (-0.5, -0.5), 6),
-                                                       (3, (0, 0), 8)])
+@pytest.mark.parametrize(
+    "nav_type,start,param_dim", [(1, (0, 0), 2), (2, (-0.5, -0.5), 6), (3, (0, 0), 8)]
+)
 def test_types(nav_type, start, param_dim):
     fam = NavigationFamily(nav_type)
     assert fam.param_dim == param_dim and fam.obs_dim == 2 + param_dim

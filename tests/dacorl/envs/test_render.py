@@ -17,8 +17,11 @@ import dacorl  # noqa: F401  (registers the gym envs)
 from dacorl.envs.locomotion import LocomotionEnv, choose_headless_gl, record_episode
 
 ENVS = ("hopper", "halfcheetah", "ant")
-OUR_IDS = {"hopper": "dacorl/HopperVel-v0", "halfcheetah": "dacorl/HalfCheetahVel-v0",
-           "ant": "dacorl/AntVel-v0"}
+OUR_IDS = {
+    "hopper": "dacorl/HopperVel-v0",
+    "halfcheetah": "dacorl/HalfCheetahVel-v0",
+    "ant": "dacorl/AntVel-v0",
+}
 GYM_V5 = {"hopper": "Hopper-v5", "halfcheetah": "HalfCheetah-v5", "ant": "Ant-v5"}
 W, H = 160, 120  # not square: a transposed frame would not pass
 
@@ -62,8 +65,7 @@ def assert_not_blank(frame):
 
 @pytest.mark.parametrize("name", ENVS)
 def test_rgb_frame_is_not_blank_and_follows_the_state(name):
-    env = gym.make(OUR_IDS[name], target_velocity=0.1, render_mode="rgb_array",
-                   width=W, height=H)
+    env = gym.make(OUR_IDS[name], target_velocity=0.1, render_mode="rgb_array", width=W, height=H)
     u = env.unwrapped
     env.reset(seed=0)
     a = env.render()
@@ -82,8 +84,9 @@ def test_rgb_frame_is_not_blank_and_follows_the_state(name):
 @pytest.mark.parametrize("name", ENVS)
 def test_frames_are_gymnasium_v5_frames(name):
     """The same state, camera and size render to the same pixels as gymnasium's own env."""
-    ours = gym.make(OUR_IDS[name], target_velocity=0.1, render_mode="rgb_array",
-                    width=W, height=H).unwrapped
+    ours = gym.make(
+        OUR_IDS[name], target_velocity=0.1, render_mode="rgb_array", width=W, height=H
+    ).unwrapped
     ref = gym.make(GYM_V5[name], render_mode="rgb_array", width=W, height=H).unwrapped
     ours.reset(seed=3)
     ref.reset(seed=3)
@@ -101,12 +104,14 @@ def test_frames_are_gymnasium_v5_frames(name):
 def test_envs_render_in_their_own_context():
     """Two envs (models, sizes) rendering in turn: each frame is the one it renders alone
     (gymnasium's renderer draws into whichever context was made current last)."""
-    hop = gym.make(OUR_IDS["hopper"], target_velocity=0.1, render_mode="rgb_array",
-                   width=W, height=H)
+    hop = gym.make(
+        OUR_IDS["hopper"], target_velocity=0.1, render_mode="rgb_array", width=W, height=H
+    )
     hop.reset(seed=0)
     alone = hop.render()
-    ant = gym.make(OUR_IDS["ant"], target_velocity=0.1, render_mode="rgb_array",
-                   width=96, height=64)
+    ant = gym.make(
+        OUR_IDS["ant"], target_velocity=0.1, render_mode="rgb_array", width=96, height=64
+    )
     ant.reset(seed=0)
     ant_alone = ant.render()
     assert ant_alone.shape == (64, 96, 3)
@@ -117,8 +122,9 @@ def test_envs_render_in_their_own_context():
 
 
 def test_depth_and_rgbd_modes():
-    env = gym.make(OUR_IDS["hopper"], target_velocity=0.1, render_mode="rgbd_tuple",
-                   width=W, height=H)
+    env = gym.make(
+        OUR_IDS["hopper"], target_velocity=0.1, render_mode="rgbd_tuple", width=W, height=H
+    )
     env.reset(seed=0)
     rgb, depth = env.render()
     assert_not_blank(rgb)
@@ -144,17 +150,28 @@ def test_unknown_render_mode_is_refused():
 def test_headless_default_backend_is_egl():
     """Without MUJOCO_GL and without a display the env picks EGL and renders (gymnasium
     alone would pick GLFW, whose window-less context fails in MjrContext)."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
-    code = ("import os, gymnasium as gym, dacorl\n"
-            "e = gym.make('dacorl/HopperVel-v0', target_velocity=0.5, render_mode='rgb_array',"
-            " width=64, height=48)\n"
-            "e.reset(seed=0)\n"
-            "f = e.render()\n"
-            "print(os.environ['MUJOCO_GL'], e.unwrapped.mujoco_renderer.viewer.backend,"
-            " f.shape, f.std() > 20)\n")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, timeout=120, check=True).stdout.split("\n")[-2]
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")
+    }
+    code = (
+        "import os, gymnasium as gym, dacorl\n"
+        "e = gym.make('dacorl/HopperVel-v0', target_velocity=0.5, render_mode='rgb_array',"
+        " width=64, height=48)\n"
+        "e.reset(seed=0)\n"
+        "f = e.render()\n"
+        "print(os.environ['MUJOCO_GL'], e.unwrapped.mujoco_renderer.viewer.backend,"
+        " f.shape, f.std() > 20)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout.split("\n")[-2]
     assert out == "egl egl (48, 64, 3) True"
 
 
@@ -169,12 +186,14 @@ def test_an_explicit_backend_or_a_display_is_left_alone(monkeypatch):
 # ---- record_episode ---------------------------------------------------------------------------
 def test_record_episode_frames_and_size():
     zero = np.zeros(6)
-    frames = record_episode("halfcheetah", [1.5], lambda obs: zero, width=80, height=60,
-                            seed=4, horizon=12)
+    frames = record_episode(
+        "halfcheetah", [1.5], lambda obs: zero, width=80, height=60, seed=4, horizon=12
+    )
     assert frames.dtype == np.uint8 and frames.shape == (13, 60, 80, 3)  # reset + 12 steps
     # frame 0 is the reset state through the tracking camera
-    env = LocomotionEnv("halfcheetah", 1.5, render_mode="rgb_array", width=80, height=60,
-                        camera_name="track")
+    env = LocomotionEnv(
+        "halfcheetah", 1.5, render_mode="rgb_array", width=80, height=60, camera_name="track"
+    )
     env.reset(seed=4)
     assert np.array_equal(frames[0], env.render())
     for t in range(1, 13):
@@ -184,8 +203,9 @@ def test_record_episode_frames_and_size():
     assert changed_fraction(frames[0], frames[-1]) > 0.005
     for f in frames:  # the tracking camera keeps the robot in the picture
         assert f.std() > 20 and robot_fraction(f) > 0.003
-    again = record_episode("halfcheetah", 1.5, lambda obs: zero, width=80, height=60, seed=4,
-                           horizon=12)
+    again = record_episode(
+        "halfcheetah", 1.5, lambda obs: zero, width=80, height=60, seed=4, horizon=12
+    )
     assert np.array_equal(frames, again)
 
 
@@ -207,8 +227,7 @@ def test_record_episode_stops_at_termination_and_feeds_the_policy():
         seen.append(x)
         return act
 
-    frames = record_episode("hopper", 0.5, policy, width=48, height=32, seed=1,
-                            obs_perm=perm)
+    frames = record_episode("hopper", 0.5, policy, width=48, height=32, seed=1, obs_perm=perm)
     assert frames.shape == (steps + 1, 32, 48, 3)
     assert len(seen) == steps
     for x, raw in zip(seen, seen_want, strict=False):

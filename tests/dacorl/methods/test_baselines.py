@@ -41,9 +41,19 @@ def smoke_runs(tmp_path_factory):
     return smoke_dirs(tmp_path_factory.mktemp("smoke"), SMOKES)
 
 
-SUMMARY_KEYS = {"R_bar_ave", "R_ave", "transfer_matrix", "forgetting", "initial_performance",
-                "generalization", "num_contexts", "context_assignments", "ari", "episodes",
-                "assumes"}
+SUMMARY_KEYS = {
+    "R_bar_ave",
+    "R_ave",
+    "transfer_matrix",
+    "forgetting",
+    "initial_performance",
+    "generalization",
+    "num_contexts",
+    "context_assignments",
+    "ari",
+    "episodes",
+    "assumes",
+}
 
 
 def _load(out: Path):

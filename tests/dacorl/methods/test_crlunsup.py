@@ -42,11 +42,20 @@ def make_cfg(*overrides: str):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=["env=navigation_type1", "method=crlunsup_ewc",
-                                           "algo.hidden=16", "method.long_window=10",
-                                           "method.short_window=3", "method.cooldown=10",
-                                           "method.threshold=-3", "method.lambda_ewc=0.5",
-                                           *overrides])
+        cfg = compose(
+            "config",
+            overrides=[
+                "env=navigation_type1",
+                "method=crlunsup_ewc",
+                "algo.hidden=16",
+                "method.long_window=10",
+                "method.short_window=3",
+                "method.cooldown=10",
+                "method.threshold=-3",
+                "method.lambda_ewc=0.5",
+                *overrides,
+            ],
+        )
     GlobalHydra.instance().clear()
     return cfg
 
@@ -92,8 +101,10 @@ def batch(ret: float, rng: np.random.Generator) -> Rollout:
 
 
 def steps(ro: Rollout) -> tuple[torch.Tensor, torch.Tensor]:
-    return (torch.from_numpy(ro.obs[ro.mask].astype(np.float32)),
-            torch.from_numpy(ro.actions[ro.mask].astype(np.float32)))
+    return (
+        torch.from_numpy(ro.obs[ro.mask].astype(np.float32)),
+        torch.from_numpy(ro.actions[ro.mask].astype(np.float32)),
+    )
 
 
 def per_step_reference(policy: MultiHeadPolicy, params, obs, act) -> list[torch.Tensor]:
@@ -104,8 +115,9 @@ def per_step_reference(policy: MultiHeadPolicy, params, obs, act) -> list[torch.
             p.copy_(v)
     out = [torch.zeros_like(p) for p in ref.parameters()]
     for i in range(len(obs)):
-        g = torch.autograd.grad(ref.log_prob(obs[i:i + 1], act[i:i + 1], 0).sum(),
-                                list(ref.parameters()))
+        g = torch.autograd.grad(
+            ref.log_prob(obs[i : i + 1], act[i : i + 1], 0).sum(), list(ref.parameters())
+        )
         for o, gi in zip(out, g, strict=True):
             o += gi.pow(2)
     return [o / len(obs) for o in out]
@@ -170,11 +182,13 @@ def test_fisher_of_a_gaussian_mean_bias_in_closed_form():
     fisher = dict(zip(names, diagonal_fisher(pol, params, obs, act), strict=True))
     mean = _loaded(pol, params).dist_params(obs, 0)[0].detach()
     var = torch.exp(2 * torch.tensor([-1.0, 0.5]))
-    torch.testing.assert_close(fisher["heads.0.out.bias"],
-                               ((act - mean) / var).pow(2).mean(0), rtol=1e-5, atol=0)
+    torch.testing.assert_close(
+        fisher["heads.0.out.bias"], ((act - mean) / var).pow(2).mean(0), rtol=1e-5, atol=0
+    )
     z2 = ((act - mean) / var.sqrt()).pow(2)
-    torch.testing.assert_close(fisher["heads.0.log_std"], (z2 - 1).pow(2).mean(0), rtol=1e-5,
-                               atol=0)
+    torch.testing.assert_close(
+        fisher["heads.0.log_std"], (z2 - 1).pow(2).mean(0), rtol=1e-5, atol=0
+    )
 
 
 # ---- which batch, which parameters -----------------------------------------------------------
@@ -193,8 +207,9 @@ def test_consolidation_uses_the_last_batch_before_the_drop_and_its_parameters(dr
     assert differs(anchor, list(m.policy.parameters()))
     assert differs(anchor, thetas[31])
     # F is the log-probability Fisher of batch 30 at theta*, not of the post-drop batch
-    assert_lists_close(fisher, per_step_reference(m.policy, thetas[30], *steps(batches[30])),
-                       rtol=1e-4, atol=1e-7)
+    assert_lists_close(
+        fisher, per_step_reference(m.policy, thetas[30], *steps(batches[30])), rtol=1e-4, atol=1e-7
+    )
     assert differs(fisher, diagonal_fisher(m.policy, thetas[31], *steps(batches[31])))
     assert differs(fisher, diagonal_fisher(m.policy, thetas[fires_at], *steps(batches[fires_at])))
 
@@ -223,18 +238,27 @@ def test_reinforce_and_ppo_store_the_same_fisher():
     run_stream(ppo, [0.0] * 30 + [-20.0] * 3)
     assert reinforce.consolidated_batches == ppo.consolidated_batches == [30]
     assert_lists_close(reinforce.last_pair[0], ppo.last_pair[0], rtol=0, atol=0)
-    assert_lists_close(ppo.last_pair[0],
-                       per_step_reference(ppo.policy, thetas[30], *steps(batches[30])),
-                       rtol=1e-4, atol=1e-7)
+    assert_lists_close(
+        ppo.last_pair[0],
+        per_step_reference(ppo.policy, thetas[30], *steps(batches[30])),
+        rtol=1e-4,
+        atol=1e-7,
+    )
 
 
 # ---- the penalty -----------------------------------------------------------------------------
 def test_ewc_penalty_matches_hand_computation():
     p = [torch.tensor([1.0, 2.0]), torch.tensor([[3.0]])]
-    pairs = [([torch.tensor([0.5, 2.0]), torch.tensor([[1.0]])],
-              [torch.tensor([0.0, 1.0]), torch.tensor([[1.0]])]),
-             ([torch.tensor([1.0, 0.0]), torch.tensor([[0.25]])],
-              [torch.tensor([2.0, 5.0]), torch.tensor([[0.0]])])]
+    pairs = [
+        (
+            [torch.tensor([0.5, 2.0]), torch.tensor([[1.0]])],
+            [torch.tensor([0.0, 1.0]), torch.tensor([[1.0]])],
+        ),
+        (
+            [torch.tensor([1.0, 0.0]), torch.tensor([[0.25]])],
+            [torch.tensor([2.0, 5.0]), torch.tensor([[0.0]])],
+        ),
+    ]
     # pair 1: 0.5*1 + 2*1 + 1*4 = 6.5; pair 2: 1*1 + 0*9 + 0.25*9 = 3.25
     assert ewc_penalty(p, pairs, 0.1).item() == pytest.approx(0.1 * (6.5 + 3.25))
     assert ewc_penalty(p, [], 0.1).item() == 0.0
@@ -253,16 +277,22 @@ def test_ewc_penalty_matches_hand_computation():
 def test_merged_penalty_equals_the_sum_over_pairs_value_and_gradient():
     torch.manual_seed(2)
     shapes = [(5, 3), (5,), (2,)]
-    pairs = [([torch.rand(s) * (s != (2,)) for s in shapes],  # some zero Fisher entries
-              [torch.randn(s) for s in shapes]) for _ in range(4)]
+    pairs = [
+        (
+            [torch.rand(s) * (s != (2,)) for s in shapes],  # some zero Fisher entries
+            [torch.randn(s) for s in shapes],
+        )
+        for _ in range(4)
+    ]
     merged = EWCAnchors()
     for f, a in pairs:
         merged.add(f, a)
     theta = [torch.randn(s, requires_grad=True) for s in shapes]
     want, got = ewc_penalty(theta, pairs, 0.7), merged.penalty(theta, 0.7)
     assert got.item() == pytest.approx(want.item(), rel=1e-5)
-    assert_lists_close(torch.autograd.grad(got, theta), torch.autograd.grad(want, theta),
-                       rtol=1e-5, atol=1e-6)
+    assert_lists_close(
+        torch.autograd.grad(got, theta), torch.autograd.grad(want, theta), rtol=1e-5, atol=1e-6
+    )
 
 
 def test_penalty_joins_the_loss_from_the_update_after_the_detection():
@@ -272,8 +302,9 @@ def test_penalty_joins_the_loss_from_the_update_after_the_detection():
     assert all("loss_ewc" not in losses[n] for n in range(1, 32))
     fisher, anchor = m.last_pair
     # update 32 starts from theta_32: its penalty is lambda * sum F (theta_32 - theta*)^2
-    want = 0.5 * sum((f * (t - a).pow(2)).sum() for f, t, a in zip(fisher, thetas[32], anchor,
-                                                                  strict=True))
+    want = 0.5 * sum(
+        (f * (t - a).pow(2)).sum() for f, t, a in zip(fisher, thetas[32], anchor, strict=True)
+    )
     assert want > 0
     assert losses[32]["loss_ewc"] == pytest.approx(want.item(), rel=1e-5)
 
@@ -282,9 +313,13 @@ def test_penalty_joins_the_loss_from_the_update_after_the_detection():
 def test_shift_detector_fires_once_at_a_drop_not_on_noise():
     rng = np.random.default_rng(0)
     det = RewardShiftDetector(long_window=50, short_window=6, threshold=-3.0, cooldown=50)
-    stream = np.concatenate([-10 + rng.normal(0, 1.0, 300),  # converged: noise only
-                             -25 + rng.normal(0, 1.0, 30),   # the task changed
-                             np.linspace(-25, -10, 100) + rng.normal(0, 1.0, 100)])
+    stream = np.concatenate(
+        [
+            -10 + rng.normal(0, 1.0, 300),  # converged: noise only
+            -25 + rng.normal(0, 1.0, 30),  # the task changed
+            np.linspace(-25, -10, 100) + rng.normal(0, 1.0, 100),
+        ]
+    )
     fired = [i for i, r in enumerate(stream) if det.push(r)]
     assert len(fired) == 1
     assert 300 <= fired[0] <= 303  # within a few updates of the drop
@@ -326,12 +361,14 @@ def test_robust_threshold():
     dirty = np.concatenate([noise, np.full(2000, -40.0)])
     assert robust_threshold(dirty, 5) == pytest.approx(-10.0, rel=0.2)
     assert robust_threshold(np.array([np.nan, 1.0, -1.0, 1.0, -1.0]), 2) == pytest.approx(
-        -2 * 1.4826)
+        -2 * 1.4826
+    )
 
 
 # ---- config ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("env,family", [("navigation_type2", "navigation"),
-                                        ("hopper", "locomotion")])
+@pytest.mark.parametrize(
+    "env,family", [("navigation_type2", "navigation"), ("hopper", "locomotion")]
+)
 def test_yaml_and_schema_carry_the_same_chosen_values(env, family):
     register_configs()
     GlobalHydra.instance().clear()
@@ -399,19 +436,22 @@ def test_detector_fires_once_per_excursion_and_rearms_at_exactly_the_threshold()
     assert diffs[1:] == [-5.0, -5.0, -1.0, -5.0]
 
 
-@pytest.mark.parametrize("long_w,short_w,threshold,stream,want", [
-    # pre-drop level 0, bar -3: the -4 is below the bar (not the whole long window's mean
-    # -2.8 + threshold), so the drop began there
-    (10, 4, -3.0, [0.0] * 8 + [-4.0, -8.0, -8.0, -8.0], [(11, 8)]),
-    # an entry exactly at the bar is not below it: the drop began at the first -8
-    (10, 4, -3.0, [0.0] * 8 + [-3.0, -8.0, -8.0, -8.0], [(11, 9)]),
-    # short == long: no older entries, no pre-drop level; diff is always 0, below a positive
-    # threshold: fires at the first full window, onset the short window's first entry
-    (3, 3, 1.0, [0.0, 0.0, 0.0, 0.0], [(2, 0)]),
-    # older [0, 0], bar 1: no short entry is below it (diff 0.5 < 1 all the same); the
-    # fallback is the short window's first entry
-    (4, 2, 1.0, [0.0, 0.0, 1.0, 1.0], [(3, 2)]),
-])
+@pytest.mark.parametrize(
+    "long_w,short_w,threshold,stream,want",
+    [
+        # pre-drop level 0, bar -3: the -4 is below the bar (not the whole long window's mean
+        # -2.8 + threshold), so the drop began there
+        (10, 4, -3.0, [0.0] * 8 + [-4.0, -8.0, -8.0, -8.0], [(11, 8)]),
+        # an entry exactly at the bar is not below it: the drop began at the first -8
+        (10, 4, -3.0, [0.0] * 8 + [-3.0, -8.0, -8.0, -8.0], [(11, 9)]),
+        # short == long: no older entries, no pre-drop level; diff is always 0, below a positive
+        # threshold: fires at the first full window, onset the short window's first entry
+        (3, 3, 1.0, [0.0, 0.0, 0.0, 0.0], [(2, 0)]),
+        # older [0, 0], bar 1: no short entry is below it (diff 0.5 < 1 all the same); the
+        # fallback is the short window's first entry
+        (4, 2, 1.0, [0.0, 0.0, 1.0, 1.0], [(3, 2)]),
+    ],
+)
 def test_onset_edges(long_w, short_w, threshold, stream, want):
     det = RewardShiftDetector(long_w, short_w, threshold, cooldown=10)
     assert fire_points(det, stream) == want
@@ -427,15 +467,19 @@ def test_robust_threshold_is_the_spread_about_the_median():
 
 # ---- the Fisher, the penalty: edges and contracts ----------------------------------------------
 def per_step_reference_head(policy, params, obs, act, head):
-    ref = MultiHeadPolicy(policy.obs_dim, policy.act_dim, hidden=policy.hidden,
-                          num_heads=len(policy.heads))
+    ref = MultiHeadPolicy(
+        policy.obs_dim, policy.act_dim, hidden=policy.hidden, num_heads=len(policy.heads)
+    )
     with torch.no_grad():
         for p, v in zip(ref.parameters(), params, strict=True):
             p.copy_(v)
     out = [torch.zeros_like(p) for p in ref.parameters()]
     for i in range(len(obs)):
-        g = torch.autograd.grad(ref.log_prob(obs[i:i + 1], act[i:i + 1], head).sum(),
-                                list(ref.parameters()), allow_unused=True)
+        g = torch.autograd.grad(
+            ref.log_prob(obs[i : i + 1], act[i : i + 1], head).sum(),
+            list(ref.parameters()),
+            allow_unused=True,
+        )
         for o, gi in zip(out, g, strict=True):
             if gi is not None:
                 o += gi.pow(2)
@@ -452,8 +496,12 @@ def test_fisher_of_each_head_of_a_two_head_policy_and_of_a_one_step_batch():
     for head in (0, 1):
         for n in (12, 1):  # a one-step batch: the mean over 1 step, not over max(1, 2)
             fisher = diagonal_fisher(pol, params, obs[:n], act[:n], head)
-            assert_lists_close(fisher, per_step_reference_head(pol, params, obs[:n], act[:n],
-                                                               head), rtol=1e-4, atol=1e-7)
+            assert_lists_close(
+                fisher,
+                per_step_reference_head(pol, params, obs[:n], act[:n], head),
+                rtol=1e-4,
+                atol=1e-7,
+            )
             other = f"heads.{1 - head}."
             for name, f in zip(names, fisher, strict=True):
                 assert (f.abs().sum() == 0) == name.startswith(other), name
@@ -502,15 +550,18 @@ def test_family_value_and_its_message():
     assert family_value(table, "atari", -1.5, "threshold") == -1.5  # an override needs no default
     with pytest.raises(ValueError) as e:
         family_value(table, "atari", None, "threshold")
-    assert str(e.value) == ("method.threshold has no default for env.family='atari' (defaults: "
-                            "navigation, locomotion); set method.threshold or add the family")
+    assert str(e.value) == (
+        "method.threshold has no default for env.family='atari' (defaults: "
+        "navigation, locomotion); set method.threshold or add the family"
+    )
 
 
 @pytest.mark.parametrize("key,other", [("threshold", "lambda_ewc"), ("lambda_ewc", "threshold")])
 def test_an_unknown_family_names_the_missing_key(key, other):
     cfg = make_cfg("env.family=atari", f"method.{key}=null", f"method.{other}=0.5")
-    with pytest.raises(ValueError, match=re.escape(f"method.{key} has no default for "
-                                                   "env.family='atari'")):
+    with pytest.raises(
+        ValueError, match=re.escape(f"method.{key} has no default for env.family='atari'")
+    ):
         CRLUnsupEWC(cfg, OBS, ACT, np.random.default_rng(0))
 
 
@@ -523,8 +574,7 @@ def test_a_new_method_from_the_registry_and_its_initial_state():
         assert (m.policy.obs_dim, m.policy.act_dim, m.policy.hidden) == (OBS, ACT, 12)
         # the overrides, not the family's defaults (-4.2, 0.001)
         assert (m.threshold, m.lambda_ewc, m.detector.threshold) == (-7.5, 0.5, -7.5)
-        assert (m.detector.long.maxlen, m.detector.short.maxlen, m.detector.cooldown) == (10, 3,
-                                                                                         10)
+        assert (m.detector.long.maxlen, m.detector.short.maxlen, m.detector.cooldown) == (10, 3, 10)
         assert m.history.maxlen == 4  # s + 1 batches: the onset's predecessor is at most s back
         assert m.last_pair is None and m.detected_shifts == [] and m.consolidated_batches == []
         assert (m.segment, m.num_contexts, m.consolidations) == (0, 1, 0)
@@ -535,22 +585,27 @@ def test_a_new_method_from_the_registry_and_its_initial_state():
 def test_act_select_and_act_selected_use_the_one_network():
     m = make_method()
     obs = np.random.default_rng(2).normal(size=(6, OBS))
-    np.testing.assert_array_equal(m.act(obs, np.random.default_rng(7)),
-                                  m.policy.act_numpy(obs, 0, np.random.default_rng(7)))
+    np.testing.assert_array_equal(
+        m.act(obs, np.random.default_rng(7)), m.policy.act_numpy(obs, 0, np.random.default_rng(7))
+    )
     for det in (False, True):
         got = m.act_selected(obs, np.zeros(6, dtype=int), np.random.default_rng(7), det)
-        np.testing.assert_array_equal(got, m.policy.act_numpy(obs, 0, np.random.default_rng(7),
-                                                              det))
+        np.testing.assert_array_equal(
+            got, m.policy.act_numpy(obs, 0, np.random.default_rng(7), det)
+        )
     mean = m.policy.act_numpy(obs, 0, np.random.default_rng(7), True)
-    assert not np.allclose(m.act_selected(obs, np.zeros(6, dtype=int),
-                                          np.random.default_rng(7), False), mean)
+    assert not np.allclose(
+        m.act_selected(obs, np.zeros(6, dtype=int), np.random.default_rng(7), False), mean
+    )
     keys = m.select(None, np.array([3, 1, 2, 0]))
     np.testing.assert_array_equal(keys, [0, 0, 0, 0])
     assert np.issubdtype(keys.dtype, np.integer)
 
 
-FISHER_NOTE = ("per-step E[(grad log pi(a|s))^2], last batch before the drop, at the parameters "
-               "that collected it")
+FISHER_NOTE = (
+    "per-step E[(grad log pi(a|s))^2], last batch before the drop, at the parameters "
+    "that collected it"
+)
 
 
 def test_update_bookkeeping_over_two_detections():
@@ -569,19 +624,35 @@ def test_update_bookkeeping_over_two_detections():
     # diff is logged from the first full long window on, and it is mean(short) - mean(long)
     assert all("reward_diff" not in losses[n] for n in range(1, 10))
     for n in range(10, len(returns) + 1):
-        want = np.mean(returns[n - 3:n]) - np.mean(returns[n - 10:n])
+        want = np.mean(returns[n - 3 : n]) - np.mean(returns[n - 10 : n])
         assert losses[n]["reward_diff"] == pytest.approx(want, abs=1e-9)
     assert m.events == [
-        ("shift", "reward shift detected: diff -4.667 < threshold -3; segment 1; drop began at "
-                  "batch 31; consolidation 1 on batch 30"),
-        ("shift", "reward shift detected: diff -4.667 < threshold -3; segment 2; drop began at "
-                  "batch 46; consolidation 2 on batch 45")]
+        (
+            "shift",
+            "reward shift detected: diff -4.667 < threshold -3; segment 1; drop began at "
+            "batch 31; consolidation 1 on batch 30",
+        ),
+        (
+            "shift",
+            "reward shift detected: diff -4.667 < threshold -3; segment 2; drop began at "
+            "batch 46; consolidation 2 on batch 45",
+        ),
+    ]
     assert m.context_state() == {"num_contexts": 3, "consolidations": 2}
     s = m.summary_extra()
-    assert s == {"detected_shifts": [31, 46], "consolidations": 2,
-                 "consolidated_batches": [30, 45],
-                 "crlunsup": {"threshold": -3.0, "lambda_ewc": 0.5, "long_window": 10,
-                              "short_window": 3, "cooldown": 10, "fisher": FISHER_NOTE}}
+    assert s == {
+        "detected_shifts": [31, 46],
+        "consolidations": 2,
+        "consolidated_batches": [30, 45],
+        "crlunsup": {
+            "threshold": -3.0,
+            "lambda_ewc": 0.5,
+            "long_window": 10,
+            "short_window": 3,
+            "cooldown": 10,
+            "fisher": FISHER_NOTE,
+        },
+    }
     assert type(s["consolidations"]) is int
     s["detected_shifts"].append(0)  # a copy, not the method's own list
     assert m.detected_shifts == [31, 46]
@@ -595,8 +666,9 @@ def test_update_bookkeeping_over_two_detections():
 def test_consolidation_when_the_onset_is_the_short_windows_first_entry():
     # the smoke runs' setting, in process: threshold 100 puts every entry below the bar, so
     # the drop "began" at the short window's first entry (batch 3) and batch 2 is consolidated
-    m = make_method("method.long_window=4", "method.short_window=2", "method.cooldown=2",
-                    "method.threshold=100")
+    m = make_method(
+        "method.long_window=4", "method.short_window=2", "method.cooldown=2", "method.threshold=100"
+    )
     _, thetas, losses = run_stream(m, [0.0] * 6)
     assert m.detected_shifts == [4] and m.consolidated_batches == [2]
     assert_lists_close(m.last_pair[1], thetas[2], rtol=0, atol=0)
@@ -617,9 +689,18 @@ def test_consolidation_falls_back_to_the_oldest_batch_kept():
 def smoke_runs(tmp_path_factory):
     """One smoke run per algorithm: a threshold no diff can stay above gives exactly one
     detection, at the 4th update (when the long window of 4 is full)."""
-    runs = {algo: ["tracking.rerun=false", "method=crlunsup_ewc", f"algo={algo}",
-                   "method.long_window=4", "method.short_window=2", "method.cooldown=2",
-                   "method.threshold=100"] for algo in ("reinforce", "ppo")}
+    runs = {
+        algo: [
+            "tracking.rerun=false",
+            "method=crlunsup_ewc",
+            f"algo={algo}",
+            "method.long_window=4",
+            "method.short_window=2",
+            "method.cooldown=2",
+            "method.threshold=100",
+        ]
+        for algo in ("reinforce", "ppo")
+    }
     return smoke_dirs(tmp_path_factory.mktemp("crlunsup"), runs)
 
 

@@ -26,20 +26,31 @@ OBS, ACT = 3, 2
 FEATURES = [(0.0, 0.0, 0.0), (5.0, 0.0, 0.0), (0.0, 5.0, 0.0), (5.0, 0.1, 0.0)]
 
 
-COMPOSITIONS = {"dacorl": ("crp", "expandable", ["distill"]),
-                "oracle": ("labels", "expandable", ["distill"]), "naive": ("single", "single", [])}
+COMPOSITIONS = {
+    "dacorl": ("crp", "expandable", ["distill"]),
+    "oracle": ("labels", "expandable", ["distill"]),
+    "naive": ("single", "single", []),
+}
 
 
 def config(kd_lambda=1.0, current=True, states=0, head_init="nearest_head", name="dacorl"):
     ctx, heads, guards = COMPOSITIONS[name]
-    return OmegaConf.create({
-        "method": {"name": name, "kd_lambda": kd_lambda, "distill_current_head": current,
-                   "distill_states": states, "context_model": ctx, "heads": heads,
-                   "guards": guards},
-        "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=16)),
-        "head_init": {"name": head_init},
-        "context": {"alpha": 0.5, "sigma": 0.5},
-    })
+    return OmegaConf.create(
+        {
+            "method": {
+                "name": name,
+                "kd_lambda": kd_lambda,
+                "distill_current_head": current,
+                "distill_states": states,
+                "context_model": ctx,
+                "heads": heads,
+                "guards": guards,
+            },
+            "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=16)),
+            "head_init": {"name": head_init},
+            "context": {"alpha": 0.5, "sigma": 0.5},
+        }
+    )
 
 
 def expl(x) -> Exploration:
@@ -163,14 +174,18 @@ def test_teacher_is_frozen_no_gradient_reaches_it_and_it_does_not_move():
     assert m.guard("distill").teacher is not m.layout.policy
     assert all(not p.requires_grad for p in m.guard("distill").teacher.parameters())
     teacher = m.guard("distill").teacher
-    assert all(t.data_ptr() != p.data_ptr()
-               for t, p in zip(teacher.parameters(), m.layout.policy.parameters(), strict=True))
+    assert all(
+        t.data_ptr() != p.data_ptr()
+        for t, p in zip(teacher.parameters(), m.layout.policy.parameters(), strict=True)
+    )
     perturb_heads(m)
     loss, _ = distill_loss(m, torch.randn(20, OBS))
     loss.backward()
     assert all(p.grad is None for p in m.guard("distill").teacher.parameters())
-    assert all(h.out.bias.grad is not None and h.out.bias.grad.abs().sum() > 0
-               for h in m.layout.policy.heads)
+    assert all(
+        h.out.bias.grad is not None and h.out.bias.grad.abs().sum() > 0
+        for h in m.layout.policy.heads
+    )
     rng = np.random.default_rng(0)
     for _ in range(3):
         logs = m.update(rollout(m, rng))
@@ -228,7 +243,8 @@ def test_distill_states_subsamples_with_the_method_rng():
     idx = np.random.default_rng(7).choice(20, 1, replace=False)
     _, logs = distill_loss(m1, obs)
     assert logs["loss_distill"] == pytest.approx(
-        kl_per_head(m1, obs[torch.from_numpy(idx)]).sum(), rel=1e-5)
+        kl_per_head(m1, obs[torch.from_numpy(idx)]).sum(), rel=1e-5
+    )
     # as many states as asked for or fewer: all of them, no draw
     for n in (0, 20, 50):
         m2 = method_at_period(states=n)
@@ -241,8 +257,10 @@ def test_distill_states_subsamples_with_the_method_rng():
 
 def test_the_registry_compositions_wire_the_pieces():
     rngs = [np.random.default_rng(i) for i in range(3)]
-    d, o, n = (make_method(config(name=name), OBS, ACT, r)
-               for name, r in zip(("dacorl", "oracle", "naive"), rngs, strict=True))
+    d, o, n = (
+        make_method(config(name=name), OBS, ACT, r)
+        for name, r in zip(("dacorl", "oracle", "naive"), rngs, strict=True)
+    )
     assert d.guard("distill").rng is rngs[0] and d.layout.rng is rngs[0]
     assert isinstance(d.contexts.model, CRPContextDetector)
     assert isinstance(o.contexts.model, OracleContexts) and o.contexts.labelled

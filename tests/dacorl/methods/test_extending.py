@@ -34,6 +34,7 @@ class AnchorL2(Guard):
             params = list(layout.policy.parameters())
             pen = sum(((p - a) ** 2).sum() for p, a in zip(params, self.anchor, strict=True))
             return self.weight * pen, {"loss_l2": pen.item()}
+
         return l2
 
     def state_dict(self):
@@ -47,15 +48,15 @@ class AnchorL2(Guard):
 def toy_registered(monkeypatch):
     monkeypatch.setitem(registry.GUARDS, "l2", "toy")
     monkeypatch.setitem(build.GUARD_BUILDERS, "l2", lambda cfg, rng: AnchorL2(0.5))
-    entry = registry.MethodEntry("toy", "Toy", "#17becf", "crp", "expandable", ("l2",),
-                                 paper=False)
+    entry = registry.MethodEntry("toy", "Toy", "#17becf", "crp", "expandable", ("l2",), paper=False)
     monkeypatch.setitem(registry.METHODS, "toy", entry)
     yield entry
 
 
 def test_a_method_registered_from_outside_runs_to_a_valid_summary(tmp_path, toy_registered):
-    cfg = compose(("env=navigation_type1", "method=dacorl", "method.name=toy",
-                   "method.guards=[l2]"))
+    cfg = compose(
+        ("env=navigation_type1", "method=dacorl", "method.name=toy", "method.guards=[l2]")
+    )
     out = tmp_path / "run"
     summary = run(cfg, out)
     assert summary["method"] == "toy" and json.loads((out / "summary.json").read_text())

@@ -22,12 +22,18 @@ OBS, ACT = 2, 2
 
 
 def config(head_init):
-    return OmegaConf.create({
-        "method": {"name": "dacorl", "kd_lambda": 1.0, "distill_current_head": True,
-                   "distill_states": 0},
-        "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=12)),
-        "head_init": {"name": head_init},
-    })
+    return OmegaConf.create(
+        {
+            "method": {
+                "name": "dacorl",
+                "kd_lambda": 1.0,
+                "distill_current_head": True,
+                "distill_states": 0,
+            },
+            "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=12)),
+            "head_init": {"name": head_init},
+        }
+    )
 
 
 def expl(x) -> Exploration:
@@ -37,8 +43,15 @@ def expl(x) -> Exploration:
 def make(head_init, seed=0, contexts=None):
     torch.manual_seed(seed)
     contexts = contexts if contexts is not None else CRPContextDetector(0.5, 0.3)
-    return multihead(config(head_init), OBS, ACT, contexts, expandable=True, distill=True,
-                     rng=np.random.default_rng(seed))
+    return multihead(
+        config(head_init),
+        OBS,
+        ACT,
+        contexts,
+        expandable=True,
+        distill=True,
+        rng=np.random.default_rng(seed),
+    )
 
 
 def mark_heads(m):
@@ -102,8 +115,9 @@ def test_random_head_reaches_every_existing_head():
     assert hits == {0, 1, 2}
 
 
-@pytest.mark.parametrize("new_centre,nearest", [((4.5, 0.5), 1), ((0.5, 4.5), 2),
-                                                ((-1.5, -1.0), 0), ((-5.0, 4.0), 2)])
+@pytest.mark.parametrize(
+    "new_centre,nearest", [((4.5, 0.5), 1), ((0.5, 4.5), 2), ((-1.5, -1.0), 0), ((-5.0, 4.0), 2)]
+)
 def test_nearest_head_copies_the_head_of_the_nearest_centroid(new_centre, nearest):
     # kills: argmax instead of argmin, a distance other than the Euclidean one, the new
     # context's own centroid compared, the last or first head copied regardless
@@ -134,6 +148,7 @@ def test_the_new_head_is_trained(head_init):
     w = m.layout.policy.heads[1].out.weight.detach().clone()
     rng = np.random.default_rng(0)
     from dacorl.rollout import Rollout
+
     obs = rng.normal(size=(5, 4, m.layout.policy.obs_dim))
     act = np.stack([m.act(o, rng) for o in obs])
     m.update(Rollout(obs, act, rng.normal(size=(5, 4)), np.ones((5, 4), dtype=bool), obs[-1]))
@@ -152,8 +167,15 @@ def test_a_known_context_adds_no_head_and_trains_its_own():
 
 def test_naive_never_grows():
     torch.manual_seed(0)
-    m = multihead(config("nearest_head"), OBS, ACT, SingleContext(), expandable=False,
-                  distill=False, rng=np.random.default_rng(0))
+    m = multihead(
+        config("nearest_head"),
+        OBS,
+        ACT,
+        SingleContext(),
+        expandable=False,
+        distill=False,
+        rng=np.random.default_rng(0),
+    )
     for t in range(3):
         assert m.start_period(t, None, t) == 0
     assert m.layout.policy.num_heads == 1 and m.layout.head == 0

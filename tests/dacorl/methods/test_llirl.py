@@ -30,8 +30,6 @@ from dacorl.tracking import read_mcap
 ROOT = Path(__file__).resolve().parents[3]
 
 
-
-
 def _cfg(*overrides: str):
     register_configs()
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
@@ -39,9 +37,19 @@ def _cfg(*overrides: str):
 
 
 def _library(variant: str, n_in: int = 8, n_out: int = 2, seed: int = 1) -> ModelLibrary:
-    return ModelLibrary(n_in, n_out, hidden=200, sigma=0.25, concentration=1.0, lr=1e-3,
-                        batch=32, init_epochs=10, shared_pool=8192,
-                        rng=np.random.default_rng(seed), variant=variant)
+    return ModelLibrary(
+        n_in,
+        n_out,
+        hidden=200,
+        sigma=0.25,
+        concentration=1.0,
+        lr=1e-3,
+        batch=32,
+        init_epochs=10,
+        shared_pool=8192,
+        rng=np.random.default_rng(seed),
+        variant=variant,
+    )
 
 
 # ---- data ------------------------------------------------------------------------------------
@@ -66,8 +74,15 @@ def test_windows_cover_episodes_and_next_states():
 @pytest.mark.parametrize("nav_type", [1, 3])
 def test_models_see_the_raw_observation_without_task_parameters(nav_type):
     fam = NavigationFamily(nav_type)
-    seq = build_task_sequence(fam, seed=0, num_tasks=50, cluster_sizes=[12, 12, 12, 14],
-                              num_unseen=0, cluster_std=0.05, min_center_distance=0.2)
+    seq = build_task_sequence(
+        fam,
+        seed=0,
+        num_tasks=50,
+        cluster_sizes=[12, 12, 12, 14],
+        num_unseen=0,
+        cluster_std=0.05,
+        min_center_distance=0.2,
+    )
     assert not np.array_equal(seq.perm, np.arange(fam.obs_dim))  # the parameters are mixed in
     ex = explore(fam, seq.params[:2], seq.perm, 3, np.random.default_rng(0))
     raw = raw_rollout(ex.task_rollout(1), ex.raw_index)
@@ -81,8 +96,9 @@ def test_models_see_the_raw_observation_without_task_parameters(nav_type):
     assert moved[both].all()
     # and the other entries of the augmented observation are exactly the task parameters
     rest = ex.task_rollout(1).obs[..., np.setdiff1d(np.arange(fam.obs_dim), ex.raw_index)]
-    np.testing.assert_allclose(np.sort(rest, -1), np.broadcast_to(np.sort(seq.params[1]),
-                                                                   rest.shape))
+    np.testing.assert_allclose(
+        np.sort(rest, -1), np.broadcast_to(np.sort(seq.params[1]), rest.shape)
+    )
 
 
 def _nav_windows(family, params, perm, seed, target):
@@ -99,8 +115,15 @@ def test_llirl_model_likelihood_higher_on_its_own_task(nav_type, target, one_thr
     docs/llirl.md.)"""
     torch.manual_seed(0)
     fam = NavigationFamily(nav_type)
-    seq = build_task_sequence(fam, seed=0, num_tasks=50, cluster_sizes=[12, 12, 12, 14],
-                              num_unseen=0, cluster_std=0.05, min_center_distance=0.2)
+    seq = build_task_sequence(
+        fam,
+        seed=0,
+        num_tasks=50,
+        cluster_sizes=[12, 12, 12, 14],
+        num_unseen=0,
+        cluster_std=0.05,
+        min_center_distance=0.2,
+    )
     a = 0
     b = int(np.flatnonzero(seq.labels != seq.labels[a])[0])  # a task of another cluster
     xa, ya = _nav_windows(fam, seq.params[a], seq.perm, 1, target)
@@ -119,8 +142,11 @@ def test_llirl_model_likelihood_higher_on_its_own_task(nav_type, target, one_thr
 def _synthetic_task(c: int, rng: np.random.Generator, n: int = 600):
     """Windows of a task of cluster c: targets are one of three clearly different functions."""
     x = rng.uniform(-1, 1, size=(n, 8)).astype(np.float32)
-    funcs = [lambda v: np.zeros((len(v), 2)), lambda v: np.stack([v[:, 0], v[:, 1]], 1) + 1.0,
-             lambda v: np.stack([-v[:, 2], v[:, 3]], 1) - 1.0]
+    funcs = [
+        lambda v: np.zeros((len(v), 2)),
+        lambda v: np.stack([v[:, 0], v[:, 1]], 1) + 1.0,
+        lambda v: np.stack([-v[:, 2], v[:, 3]], 1) - 1.0,
+    ]
     y = funcs[c](x) + rng.normal(0, 0.05, size=(n, 2))
     return x, y.astype(np.float32)
 
@@ -135,16 +161,20 @@ def test_stacked_adam_is_torch_adam_per_model(one_thread):
     lrs = [3e-4, 1e-3]
     refs = []
     for k in range(2):
-        net = torch.nn.Sequential(torch.nn.Linear(8, 16), torch.nn.ReLU(),
-                                  torch.nn.Linear(16, 16), torch.nn.ReLU(),
-                                  torch.nn.Linear(16, 2))
+        net = torch.nn.Sequential(
+            torch.nn.Linear(8, 16),
+            torch.nn.ReLU(),
+            torch.nn.Linear(16, 16),
+            torch.nn.ReLU(),
+            torch.nn.Linear(16, 2),
+        )
         with torch.no_grad():
             for lin, j in zip((net[0], net[2], net[4]), (0, 2, 4), strict=True):
                 lin.weight.copy_(stack.params[j][k].T)
                 lin.bias.copy_(stack.params[j + 1][k, 0])
         opt = torch.optim.Adam(net.parameters(), lr=lrs[k])
         for i in range(0, len(order), 32):
-            idx = torch.from_numpy(order[i:i + 32])
+            idx = torch.from_numpy(order[i : i + 32])
             loss = torch.nn.functional.mse_loss(net(xt[idx]), yt[idx])
             opt.zero_grad()
             loss.backward()
@@ -153,10 +183,12 @@ def test_stacked_adam_is_torch_adam_per_model(one_thread):
     stack.fit(xt, yt, np.array(lrs), 32, order)
     for k, net in enumerate(refs):
         for lin, j in zip((net[0], net[2], net[4]), (0, 2, 4), strict=True):
-            torch.testing.assert_close(stack.params[j][k], lin.weight.detach().T,
-                                       rtol=1e-4, atol=1e-6)
-            torch.testing.assert_close(stack.params[j + 1][k, 0], lin.bias.detach(),
-                                       rtol=1e-4, atol=1e-6)
+            torch.testing.assert_close(
+                stack.params[j][k], lin.weight.detach().T, rtol=1e-4, atol=1e-6
+            )
+            torch.testing.assert_close(
+                stack.params[j + 1][k, 0], lin.bias.detach(), rtol=1e-4, atol=1e-6
+            )
 
 
 def test_llirl_em_crp_recovers_synthetic_clusters(one_thread):
@@ -179,8 +211,9 @@ def test_llirl_em_crp_recovers_synthetic_clusters(one_thread):
         x, y = _synthetic_task(c, rng)
         assert lib.infer(x, y) == own[c]
     xs, ys = zip(*(_synthetic_task(c, rng) for c in range(3)), strict=True)
-    keys = lib.infer_many(np.concatenate(xs), np.concatenate(ys), np.repeat(np.arange(3), 600),
-                          3, cache := {})
+    keys = lib.infer_many(
+        np.concatenate(xs), np.concatenate(ys), np.repeat(np.arange(3), 600), 3, cache := {}
+    )
     assert keys.tolist() == [own[c] for c in range(3)] and len(cache) == 3
 
 
@@ -225,14 +258,23 @@ def test_em_step_is_the_posterior_weighted_m_step(one_thread):
         ref = ref.select(list(range(k)))
     for p_lib, p_ref in zip(lib.models.params, ref.params, strict=True):
         torch.testing.assert_close(p_lib, p_ref)
-    assert lib.counts == ([*counts, 1.0] if added else
-                          [c + (i == z) for i, c in enumerate(counts)])
-    np.testing.assert_allclose(lib.last["log_likelihood"], ll_after[:lib.num_clusters])
+    assert lib.counts == ([*counts, 1.0] if added else [c + (i == z) for i, c in enumerate(counts)])
+    np.testing.assert_allclose(lib.last["log_likelihood"], ll_after[: lib.num_clusters])
 
 
 def test_shared_model_learns_only_the_tasks_seen_so_far(one_thread):
-    lib = ModelLibrary(8, 2, hidden=16, sigma=0.25, concentration=1.0, lr=1e-3, batch=32,
-                       init_epochs=1, shared_pool=100, rng=np.random.default_rng(0))
+    lib = ModelLibrary(
+        8,
+        2,
+        hidden=16,
+        sigma=0.25,
+        concentration=1.0,
+        lr=1e-3,
+        batch=32,
+        init_epochs=1,
+        shared_pool=100,
+        rng=np.random.default_rng(0),
+    )
     rng = np.random.default_rng(0)
     for t in range(10):  # task t's windows carry the marker t in the target
         x, _ = _synthetic_task(0, rng, n=50)
@@ -265,8 +307,12 @@ def test_config_rejects_an_unknown_variant():
 # ---- smoke runs through the runner ----------------------------------------------------------
 SMOKES = {
     "llirl_t1": ["method=llirl"],
-    "llirl_t3_original": ["method=llirl", "env=navigation_type3", "tasks.num_tasks=3",
-                          "method.variant=original"],
+    "llirl_t3_original": [
+        "method=llirl",
+        "env=navigation_type3",
+        "tasks.num_tasks=3",
+        "method.variant=original",
+    ],
 }
 
 
@@ -285,8 +331,7 @@ def test_smoke_llirl(smoke_runs, name):
     assert np.isfinite(s["R_bar_ave"]) and topics["/summary"][0]["R_bar_ave"] == s["R_bar_ave"]
     assert s["assumes"] == {"task_labels": False, "num_contexts": False}
     assert s["llirl"]["target"] == {"llirl_t1": "reward", "llirl_t3_original": "both"}[name]
-    assert s["llirl"]["variant"] == {"llirl_t1": "product",
-                                     "llirl_t3_original": "original"}[name]
+    assert s["llirl"]["variant"] == {"llirl_t1": "product", "llirl_t3_original": "original"}[name]
     k = s["num_contexts"]
     assert k >= 1 and len(s["context_assignments"]) == len(s["true_contexts"])
     assert all(0 <= z < k for z in s["context_assignments"])

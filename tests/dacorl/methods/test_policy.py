@@ -17,10 +17,15 @@ def heads_equal(a, b):
 def test_plain_network_shape():
     p = MultiHeadPolicy(4, 2)
     shapes = {n: tuple(t.shape) for n, t in p.named_parameters()}
-    assert shapes == {"trunk.weight": (200, 4), "trunk.bias": (200,),
-                      "heads.0.fc.weight": (200, 200), "heads.0.fc.bias": (200,),
-                      "heads.0.out.weight": (2, 200), "heads.0.out.bias": (2,),
-                      "heads.0.log_std": (2,)}
+    assert shapes == {
+        "trunk.weight": (200, 4),
+        "trunk.bias": (200,),
+        "heads.0.fc.weight": (200, 200),
+        "heads.0.fc.bias": (200,),
+        "heads.0.out.weight": (2, 200),
+        "heads.0.out.bias": (2,),
+        "heads.0.log_std": (2,),
+    }
     assert torch.equal(p.heads[0].log_std, torch.zeros(2))
 
 
@@ -33,15 +38,18 @@ def test_numpy_acting_matches_torch_forward():
     got = p.act_numpy(obs, keys, None, deterministic=True)
     with torch.no_grad():
         t = torch.from_numpy(obs.astype(np.float32))
-        want = np.where(keys[:, None] == 0, p.dist_params(t, 0)[0].numpy(),
-                        p.dist_params(t, 1)[0].numpy())
+        want = np.where(
+            keys[:, None] == 0, p.dist_params(t, 0)[0].numpy(), p.dist_params(t, 1)[0].numpy()
+        )
     assert np.allclose(got, want, atol=1e-5)
     # the numpy views follow in-place optimiser updates
     with torch.no_grad():
         p.heads[1].out.bias.add_(1.0)
-    assert np.allclose(p.act_numpy(obs, 1, None, True), want * 0 + (
-        p.dist_params(torch.from_numpy(obs.astype(np.float32)), 1)[0].detach().numpy()),
-        atol=1e-5)
+    assert np.allclose(
+        p.act_numpy(obs, 1, None, True),
+        want * 0 + (p.dist_params(torch.from_numpy(obs.astype(np.float32)), 1)[0].detach().numpy()),
+        atol=1e-5,
+    )
 
 
 def test_sampled_actions_have_the_head_std():
@@ -73,12 +81,18 @@ def test_kl_zero_against_identical_teacher_positive_otherwise():
 
 
 def method_cfg(head_init: str, kd_lambda: float = 1.0):
-    return OmegaConf.create({
-        "method": {"name": "dacorl", "kd_lambda": kd_lambda, "distill_current_head": True,
-                   "distill_states": 0},
-        "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
-        "head_init": {"name": head_init},
-    })
+    return OmegaConf.create(
+        {
+            "method": {
+                "name": "dacorl",
+                "kd_lambda": kd_lambda,
+                "distill_current_head": True,
+                "distill_states": 0,
+            },
+            "algo": OmegaConf.structured(AlgoConfig(name="reinforce")),
+            "head_init": {"name": head_init},
+        }
+    )
 
 
 class FixedContexts(CRPContextDetector):
@@ -104,8 +118,15 @@ class FixedContexts(CRPContextDetector):
 
 def build(head_init, cents=((0, 0), (5, 5), (0.2, 0.1), (4, 4))):
     torch.manual_seed(0)
-    m = multihead(method_cfg(head_init), 4, 2, FixedContexts(cents), expandable=True,
-                  distill=True, rng=np.random.default_rng(0))
+    m = multihead(
+        method_cfg(head_init),
+        4,
+        2,
+        FixedContexts(cents),
+        expandable=True,
+        distill=True,
+        rng=np.random.default_rng(0),
+    )
     for t in range(len(cents)):
         m.start_period(t, None, 0)
         with torch.no_grad():  # make heads distinguishable
@@ -116,9 +137,15 @@ def build(head_init, cents=((0, 0), (5, 5), (0.2, 0.1), (4, 4))):
 
 def test_nearest_head_copies_the_head_of_the_nearest_centroid():
     torch.manual_seed(0)
-    m = multihead(method_cfg("nearest_head"), 4, 2,
-                  FixedContexts([(0, 0), (5, 5), (4.5, 4.0)]), expandable=True,
-                  distill=True, rng=np.random.default_rng(0))
+    m = multihead(
+        method_cfg("nearest_head"),
+        4,
+        2,
+        FixedContexts([(0, 0), (5, 5), (4.5, 4.0)]),
+        expandable=True,
+        distill=True,
+        rng=np.random.default_rng(0),
+    )
     m.start_period(0, None, 0)
     m.start_period(1, None, 0)
     with torch.no_grad():
@@ -140,16 +167,26 @@ def test_random_init_copies_no_head():
 @pytest.mark.parametrize("strategy", ["random_head"])
 def test_random_head_source_is_an_existing_head(strategy):
     torch.manual_seed(0)
-    m = multihead(method_cfg(strategy), 4, 2, FixedContexts([(0, 0)] * 6),
-                  expandable=True, distill=True, rng=np.random.default_rng(3))
+    m = multihead(
+        method_cfg(strategy),
+        4,
+        2,
+        FixedContexts([(0, 0)] * 6),
+        expandable=True,
+        distill=True,
+        rng=np.random.default_rng(3),
+    )
     m.start_period(0, None, 0)
     sources = []
     for t in range(1, 6):
         before = [tuple(p.clone() for p in h.parameters()) for h in m.layout.policy.heads]
         m.start_period(t, None, 0)
         new = tuple(m.layout.policy.heads[-1].parameters())
-        match = [j for j, b in enumerate(before)
-                 if all(torch.equal(x, y) for x, y in zip(b, new, strict=True))]
+        match = [
+            j
+            for j, b in enumerate(before)
+            if all(torch.equal(x, y) for x, y in zip(b, new, strict=True))
+        ]
         assert match, "a random_head copy must equal one existing head"
         sources.append(match[0])
         with torch.no_grad():
@@ -160,8 +197,15 @@ def test_random_head_source_is_an_existing_head(strategy):
 
 def test_distillation_is_zero_at_period_start_and_grows_as_heads_move():
     torch.manual_seed(0)
-    m = multihead(method_cfg("nearest_head"), 4, 2, FixedContexts([(0, 0), (3, 3)]),
-                  expandable=True, distill=True, rng=np.random.default_rng(0))
+    m = multihead(
+        method_cfg("nearest_head"),
+        4,
+        2,
+        FixedContexts([(0, 0), (3, 3)]),
+        expandable=True,
+        distill=True,
+        rng=np.random.default_rng(0),
+    )
     m.start_period(0, None, 0)
     distill = m.guard("distill")
     assert distill.teacher is None  # the first task trains from scratch
@@ -223,9 +267,10 @@ def test_heads_forward_matches_each_head_in_the_order_asked():
     assert torch.allclose(m, plain_mean(p, obs, 1), atol=1e-6) and s is p.heads[1].log_std
     m2, _ = p.dist_params(obs, 1, h=p.features(obs))
     assert torch.equal(m, m2)
-    assert torch.allclose(p.log_prob(obs, torch.zeros(5, 2), 2),
-                          gaussian_log_prob(plain_mean(p, obs, 2), p.heads[2].log_std,
-                                            torch.zeros(5, 2)))
+    assert torch.allclose(
+        p.log_prob(obs, torch.zeros(5, 2), 2),
+        gaussian_log_prob(plain_mean(p, obs, 2), p.heads[2].log_std, torch.zeros(5, 2)),
+    )
 
 
 def test_stochastic_actions_are_mean_plus_each_rows_std_times_the_generator_noise():

@@ -18,12 +18,18 @@ CENTRES = [(0.0, 0.0), (3.0, 0.0), (0.0, 3.0)]
 
 
 def config():
-    return OmegaConf.create({
-        "method": {"name": "dacorl", "kd_lambda": 1.0, "distill_current_head": True,
-                   "distill_states": 0},
-        "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=12)),
-        "head_init": {"name": "random"},
-    })
+    return OmegaConf.create(
+        {
+            "method": {
+                "name": "dacorl",
+                "kd_lambda": 1.0,
+                "distill_current_head": True,
+                "distill_states": 0,
+            },
+            "algo": OmegaConf.structured(AlgoConfig(name="reinforce", hidden=12)),
+            "head_init": {"name": "random"},
+        }
+    )
 
 
 def expl(xs) -> Exploration:
@@ -32,8 +38,15 @@ def expl(xs) -> Exploration:
 
 def make(contexts, expandable=True):
     torch.manual_seed(0)
-    return multihead(config(), OBS, ACT, contexts, expandable=expandable,
-                     distill=expandable, rng=np.random.default_rng(0))
+    return multihead(
+        config(),
+        OBS,
+        ACT,
+        contexts,
+        expandable=expandable,
+        distill=expandable,
+        rng=np.random.default_rng(0),
+    )
 
 
 def test_dacorl_keys_are_the_detector_infer_on_the_cached_features():
@@ -103,8 +116,12 @@ def test_act_selected_acts_each_row_with_its_key_in_any_order():
     obs = np.random.default_rng(0).normal(size=(7, OBS))
     keys = np.array([2, 0, 0, 1, 2, 2, 0])
     det = m.act_selected(obs, keys, None, True)
-    want = np.stack([m.layout.policy.act_numpy(obs[i:i + 1], int(k), None, True)[0]
-                     for i, k in enumerate(keys)])
+    want = np.stack(
+        [
+            m.layout.policy.act_numpy(obs[i : i + 1], int(k), None, True)[0]
+            for i, k in enumerate(keys)
+        ]
+    )
     assert np.allclose(det, want, atol=1e-5)
     sto = m.act_selected(obs, keys, np.random.default_rng(1), False)
     assert np.allclose(sto, want, atol=1e-4)  # std e^-20: sampling adds nothing visible

@@ -5,10 +5,26 @@ import pytest
 
 from dacorl.tracking import read_mcap
 
-SUMMARY_KEYS = {"env", "method", "seed", "R_bar_ave", "R_ave", "eval_iterations",
-                "transfer_matrix", "forgetting", "initial_performance", "generalization",
-                "num_contexts", "context_assignments", "true_contexts", "ari", "episodes",
-                "env_steps", "iterations", "wall_time_s"}
+SUMMARY_KEYS = {
+    "env",
+    "method",
+    "seed",
+    "R_bar_ave",
+    "R_ave",
+    "eval_iterations",
+    "transfer_matrix",
+    "forgetting",
+    "initial_performance",
+    "generalization",
+    "num_contexts",
+    "context_assignments",
+    "true_contexts",
+    "ari",
+    "episodes",
+    "env_steps",
+    "iterations",
+    "wall_time_s",
+}
 
 
 @pytest.fixture(scope="module")
@@ -70,15 +86,29 @@ def test_progress_bar_stays_out_of_the_log(smoke_run):
 
 def test_basic_launcher_sweep_writes_one_run_dir_per_job(run_train, tmp_path):
     sweep = tmp_path / "sweep"
-    run_train("-m", "env=navigation_type1,navigation_type2", "method=dacorl,naive", "seed=0,1",
-              "protocol=smoke", "tasks.num_tasks=2", "protocol.iterations_per_task=2",
-              "protocol.eval_every=2", "eval.episodes=1", "eval.generalization_episodes=1",
-              f"hydra.sweep.dir={sweep}")
+    run_train(
+        "-m",
+        "env=navigation_type1,navigation_type2",
+        "method=dacorl,naive",
+        "seed=0,1",
+        "protocol=smoke",
+        "tasks.num_tasks=2",
+        "protocol.iterations_per_task=2",
+        "protocol.eval_every=2",
+        "eval.episodes=1",
+        "eval.generalization_episodes=1",
+        f"hydra.sweep.dir={sweep}",
+    )
     runs = sorted(p.parent for p in sweep.glob("*/summary.json"))
     assert len(runs) == 8
-    seen = {(json.loads((r / "summary.json").read_text())["env"],
-             json.loads((r / "summary.json").read_text())["method"],
-             json.loads((r / "summary.json").read_text())["seed"]) for r in runs}
+    seen = {
+        (
+            json.loads((r / "summary.json").read_text())["env"],
+            json.loads((r / "summary.json").read_text())["method"],
+            json.loads((r / "summary.json").read_text())["seed"],
+        )
+        for r in runs
+    }
     assert len(seen) == 8
 
 

@@ -78,8 +78,16 @@ KEYS = np.array([2, 0, 1, 0, 2])
 def run(keys, episodes=2, deterministic=True, family=None):
     family = family or ConstantFamily()
     method = KeyedMethod({round(p, 6): int(k) for p, k in zip(PARAMS[:, 0], keys, strict=True)})
-    out = evaluate(method, family, PARAMS, np.arange(2), keys, episodes,
-                   np.random.default_rng(0), deterministic)
+    out = evaluate(
+        method,
+        family,
+        PARAMS,
+        np.arange(2),
+        keys,
+        episodes,
+        np.random.default_rng(0),
+        deterministic,
+    )
     return out, method
 
 
@@ -121,6 +129,7 @@ def test_evaluation_records_nothing():
     # evaluation needs no trajectories: record=False keeps rewards and mask only
     fam = ConstantFamily()
     from dacorl.envs.base import AugmentedBatch
+
     env = AugmentedBatch(fam, PARAMS, np.arange(2), np.random.default_rng(0))
     ro = collect(env, lambda o: np.zeros((len(o), 1)), fam.horizon, record=False)
     assert ro.obs is None and ro.actions is None

@@ -9,7 +9,8 @@ def test_golden_summary_is_byte_identical(name):
     expected = (GOLDEN / f"{name}.json").read_text()
     assert run_case(name) == expected, (
         f"{name}: results changed; if on purpose, re-run that method's published runs at the "
-        "new commit and rewrite with `python tests/golden_runs.py --write " + name + "`")
+        "new commit and rewrite with `python tests/golden_runs.py --write " + name + "`"
+    )
 
 
 @pytest.mark.parametrize("name", RESUMED)

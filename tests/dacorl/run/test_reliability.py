@@ -27,14 +27,20 @@ def results(summary: dict) -> dict:
 
 
 def popen(*args):
-    return subprocess.Popen([sys.executable, str(TRAIN), *args], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, str(TRAIN), *args],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_a_second_process_on_a_run_directory_is_refused_with_one_line(tmp_path, run_train):
     d = tmp_path / "run"
-    first = popen(*SMOKE, "protocol.iterations_per_task=40", "protocol.eval_every=10",
-                  f"hydra.run.dir={d}")
+    first = popen(
+        *SMOKE, "protocol.iterations_per_task=40", "protocol.eval_every=10", f"hydra.run.dir={d}"
+    )
     t0 = time.time()
     while not (d / "checkpoint.pt").exists() and first.poll() is None and time.time() - t0 < 120:
         time.sleep(0.05)
@@ -58,8 +64,9 @@ def reference(tmp_path_factory):
     return run(compose(("method=dacorl",)), tmp_path_factory.mktemp("ref") / "run")
 
 
-def test_a_full_disk_ends_the_run_resumably_and_leaves_no_temporary(tmp_path, reference,
-                                                                     monkeypatch):
+def test_a_full_disk_ends_the_run_resumably_and_leaves_no_temporary(
+    tmp_path, reference, monkeypatch
+):
     from golden_runs import compose
 
     import dacorl.callbacks
@@ -110,8 +117,13 @@ def test_save_checkpoint_removes_its_temporary_when_the_write_fails(tmp_path, mo
             self.f.write(b[:10])
             raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(builtins, "open", lambda p, m="r", *a, **k: Full(real_open(p, m))
-                        if str(p).endswith("checkpoint.tmp") else real_open(p, m, *a, **k))
+    monkeypatch.setattr(
+        builtins,
+        "open",
+        lambda p, m="r", *a, **k: (
+            Full(real_open(p, m)) if str(p).endswith("checkpoint.tmp") else real_open(p, m, *a, **k)
+        ),
+    )
     with pytest.raises(OSError):
         save_checkpoint(tmp_path, {"n": 2})
     monkeypatch.undo()
@@ -179,7 +191,7 @@ def test_refused_and_skipped_commands_leave_a_finished_runs_hydra_files(tmp_path
     assert json.loads(summary)["method"] == "naive"
 
 
-@pytest.mark.parametrize("text", ["[1, 2]", "{not json", "\"a string\""])
+@pytest.mark.parametrize("text", ["[1, 2]", "{not json", '"a string"'])
 def test_check_reports_a_summary_that_is_no_object_as_broken(tmp_path, text):
     from dacorl.tracking.check import BROKEN
 

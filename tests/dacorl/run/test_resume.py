@@ -12,15 +12,24 @@ from dacorl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dacorl.tracking import read_run
 from dacorl.tracking.check import check_run
 
-ARGS = ["protocol=smoke", "tasks.num_tasks=3", "protocol.iterations_per_task=20",
-        "protocol.eval_every=5", "eval.generalization_episodes=2"]
+ARGS = [
+    "protocol=smoke",
+    "tasks.num_tasks=3",
+    "protocol.iterations_per_task=20",
+    "protocol.eval_every=5",
+    "eval.generalization_episodes=2",
+]
 TIMING = {"wall_time_s", "resumed_parts"}
 
 
 def start(run_dir, *extra):
-    return subprocess.Popen([sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}",
-                             *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, str(TRAIN), *ARGS, f"hydra.run.dir={run_dir}", *extra],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for_tests(run_dir, n, proc, timeout=120):
@@ -113,12 +122,16 @@ def test_no_checkpoint_means_a_fresh_start(tmp_path):
     assert load_checkpoint(tmp_path / "x") is None
 
 
-@pytest.mark.parametrize("change,key", [("method=naive", "method.name"),
-                                        ("context.alpha=5", "context.alpha"),
-                                        ("seed=7", "seed"),
-                                        ("tasks.num_tasks=2", "tasks.num_tasks")])
-def test_resume_with_another_config_is_refused_naming_the_keys(tmp_path, run_train, change,
-                                                               key):
+@pytest.mark.parametrize(
+    "change,key",
+    [
+        ("method=naive", "method.name"),
+        ("context.alpha=5", "context.alpha"),
+        ("seed=7", "seed"),
+        ("tasks.num_tasks=2", "tasks.num_tasks"),
+    ],
+)
+def test_resume_with_another_config_is_refused_naming_the_keys(tmp_path, run_train, change, key):
     d = tmp_path / "run"
     proc = start(d)
     wait_for_tests(d, 1, proc)
@@ -131,8 +144,9 @@ def test_resume_with_another_config_is_refused_naming_the_keys(tmp_path, run_tra
     assert "differs from the run" in line and key in line
     # nothing of the interrupted run changed but Hydra's own files
     after = sorted((p.name, p.stat().st_size) for p in d.iterdir())
-    assert [x for x in after if x[0] not in (".hydra", "train.log")] == \
-        [x for x in before if x[0] not in (".hydra", "train.log")]
+    assert [x for x in after if x[0] not in (".hydra", "train.log")] == [
+        x for x in before if x[0] not in (".hydra", "train.log")
+    ]
 
 
 def test_a_fresh_start_drops_part_files_of_an_earlier_attempt(tmp_path, reference, run_train):
@@ -178,8 +192,14 @@ def plant(path, marker) -> None:
     import hashlib
     import pickle
 
-    payload = pickle.dumps({"format": "dacorl-run-state", "version": 2,  # protocol 2: torch's
-                            "state": {"run": _Planted(marker)}}, protocol=2)
+    payload = pickle.dumps(
+        {
+            "format": "dacorl-run-state",
+            "version": 2,  # protocol 2: torch's
+            "state": {"run": _Planted(marker)},
+        },
+        protocol=2,
+    )
     path.write_bytes(hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
 
 
@@ -205,8 +225,7 @@ def test_a_checkpoint_holds_plain_data_only(tmp_path):
         to_plain({"x": object()})
 
 
-def test_resume_refuses_a_planted_checkpoint_with_one_line_and_runs_no_code(tmp_path,
-                                                                             run_train):
+def test_resume_refuses_a_planted_checkpoint_with_one_line_and_runs_no_code(tmp_path, run_train):
     d = tmp_path / "run"
     proc = start(d)
     wait_for_tests(d, 1, proc)

@@ -3,8 +3,13 @@ import numpy as np
 from dacorl.envs.navigation import NavigationFamily
 from dacorl.tasks import build_task_sequence
 
-KW = dict(num_tasks=50, cluster_sizes=[12, 12, 12, 14], num_unseen=50, cluster_std=0.05,
-          min_center_distance=0.2)
+KW = dict(
+    num_tasks=50,
+    cluster_sizes=[12, 12, 12, 14],
+    num_unseen=50,
+    cluster_std=0.05,
+    min_center_distance=0.2,
+)
 
 
 def test_sequence_is_a_pure_function_of_env_and_seed():

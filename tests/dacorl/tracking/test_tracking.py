@@ -55,8 +55,13 @@ def _rrd_image(path: Path, entity: str, dtype) -> np.ndarray:
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("smoke")
-    subprocess.run([*TRAIN, "protocol=smoke", "progress=false", f"hydra.run.dir={out}"],
-                   cwd=REPO, check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [*TRAIN, "protocol=smoke", "progress=false", f"hydra.run.dir={out}"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return out
 
 
@@ -68,8 +73,12 @@ def test_rrd_r_ave_equals_summary(smoke_run):
 
 
 def test_rrd_verify_accepts_file(smoke_run):
-    p = subprocess.run([rerun_cli(), "rrd", "verify", str(smoke_run / "run.rrd")],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [rerun_cli(), "rrd", "verify", str(smoke_run / "run.rrd")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
 
 
@@ -79,12 +88,26 @@ def test_rrd_has_blueprint_name_and_config(smoke_run):
     r = RrdReader(smoke_run / "run.rrd")
     assert r.blueprints(), "no default blueprint saved in the file"
     text = r.stream().collect().summary()
-    for entity in ("/__properties/config", "/__properties/versions", "/train/return",
-                   "/train/loss/rl", "/test/returns", "/test/heatmap/returns",
-                   "/test/heatmap/heads", "/test/transfer/matrix", "/context/K", "/context/ari",
-                   "/context/posterior/bars", "/context/legend", "/context/map/tasks",
-                   "/context/map/centroids", "/behaviour/goal", "/events", "/logs/dacorl",
-                   "/run/summary"):
+    for entity in (
+        "/__properties/config",
+        "/__properties/versions",
+        "/train/return",
+        "/train/loss/rl",
+        "/test/returns",
+        "/test/heatmap/returns",
+        "/test/heatmap/heads",
+        "/test/transfer/matrix",
+        "/context/K",
+        "/context/ari",
+        "/context/posterior/bars",
+        "/context/legend",
+        "/context/map/tasks",
+        "/context/map/centroids",
+        "/behaviour/goal",
+        "/events",
+        "/logs/dacorl",
+        "/run/summary",
+    ):
         assert entity in text, entity
     for gone in ("/test/per_task", "/context/period", "/context/assigned", "/context/true"):
         assert gone not in text, gone
@@ -99,8 +122,9 @@ def test_mcap_reads_back_same_values(smoke_run):
     assert {"config", "versions", "git", "tasks"} <= set(meta)
     # the per-task returns agree between the two files: the tasks x tests heatmap (float16)
     heat = _rrd_image(smoke_run / "run.rrd", "/test/heatmap/returns", np.float16)
-    np.testing.assert_allclose(heat, np.array([r["returns"] for r in topics["/test"]]).T,
-                               rtol=2e-3, atol=2e-2)
+    np.testing.assert_allclose(
+        heat, np.array([r["returns"] for r in topics["/test"]]).T, rtol=2e-3, atol=2e-2
+    )
     # K_t and the ARI so far: the summary's at the end
     _, k = _rrd_series(smoke_run / "run.rrd", "/context/K")
     _, ari = _rrd_series(smoke_run / "run.rrd", "/context/ari")
@@ -120,9 +144,18 @@ def test_check_complete_run(smoke_run, capsys):
 def test_sigkill_keeps_tests_up_to_last_flush(tmp_path):
     out = tmp_path / "killed"
     proc = subprocess.Popen(
-        [*TRAIN, "protocol=smoke", "protocol.iterations_per_task=200",
-         "protocol.eval_every=10", "progress=false", f"hydra.run.dir={out}"],
-        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        [
+            *TRAIN,
+            "protocol=smoke",
+            "protocol.iterations_per_task=200",
+            "protocol.eval_every=10",
+            "progress=false",
+            f"hydra.run.dir={out}",
+        ],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 240
         n = 0
@@ -215,8 +248,9 @@ def test_make_sinks_rerun_switch(tmp_path):
 def test_rerun_sink_context_map(tmp_path, space):
     from rerun.chunk import RrdReader
 
-    sink = RerunSink(tmp_path / "r.rrd", name="t", iterations_per_task=10, map_space=space,
-                     logger=None)
+    sink = RerunSink(
+        tmp_path / "r.rrd", name="t", iterations_per_task=10, map_space=space, logger=None
+    )
     for topic, rec in quick_run_records(num_tasks=6, iterations_per_task=10, eval_every=5):
         if topic is None:
             sink.flush()
@@ -236,10 +270,18 @@ def test_spawn_without_display_writes_file(tmp_path, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if not sys.platform.startswith("linux"):
         pytest.skip("the headless guard applies on Linux")
-    sink = RerunSink(tmp_path / "s.rrd", name="t", iterations_per_task=1, spawn=True,
-                     logger=None)
-    sink.log("/test", {"global_iteration": 1, "returns": [1.0], "R_ave": 1.0,
-                       "R_bar_ave": 1.0, "forgetting": None}, time.time_ns())
+    sink = RerunSink(tmp_path / "s.rrd", name="t", iterations_per_task=1, spawn=True, logger=None)
+    sink.log(
+        "/test",
+        {
+            "global_iteration": 1,
+            "returns": [1.0],
+            "R_ave": 1.0,
+            "R_bar_ave": 1.0,
+            "forgetting": None,
+        },
+        time.time_ns(),
+    )
     sink.close()
     its, vals = _rrd_series(tmp_path / "s.rrd", "/metrics/R_ave")
     assert its == [1] and vals == [[1.0]]
@@ -259,13 +301,23 @@ def test_live_viewer_gone_does_not_stall_the_run(tmp_path, monkeypatch):
     monkeypatch.setattr(rerun_sink, "_has_display", lambda: True)
     monkeypatch.setattr(rr, "spawn", lambda **kw: None)  # a viewer that never came up
     monkeypatch.setattr(rerun_sink, "VIEWER_PORT", 9)  # nothing listens on the discard port
-    sink = RerunSink(tmp_path / "live.rrd", name="t", iterations_per_task=1, spawn=True,
-                     logger=None)
+    sink = RerunSink(
+        tmp_path / "live.rrd", name="t", iterations_per_task=1, spawn=True, logger=None
+    )
     assert sink._live
     took = []
     for i in range(1, 5):
-        sink.log("/test", {"global_iteration": i, "returns": [float(i)], "R_ave": float(i),
-                           "R_bar_ave": 1.0, "forgetting": None}, time.time_ns())
+        sink.log(
+            "/test",
+            {
+                "global_iteration": i,
+                "returns": [float(i)],
+                "R_ave": float(i),
+                "R_bar_ave": 1.0,
+                "forgetting": None,
+            },
+            time.time_ns(),
+        )
         t = time.perf_counter()
         sink.flush()
         took.append(time.perf_counter() - t)

@@ -31,8 +31,11 @@ def _frames(path: Path, entity: str = "/behaviour/video") -> dict[int, list[byte
         rb = c.to_record_batch()
         if "EncodedImage:blob" not in rb.schema.names:
             continue  # the static placement
-        for it, blob in zip(rb.column("iteration").to_pylist(),
-                            rb.column("EncodedImage:blob").to_pylist(), strict=True):
+        for it, blob in zip(
+            rb.column("iteration").to_pylist(),
+            rb.column("EncodedImage:blob").to_pylist(),
+            strict=True,
+        ):
             out.setdefault(int(it), []).append(bytes(blob[0]))
     return out
 
@@ -40,9 +43,13 @@ def _frames(path: Path, entity: str = "/behaviour/video") -> dict[int, list[byte
 @pytest.fixture(scope="module")
 def hopper_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("video") / "hopper"
-    subprocess.run([*TRAIN, "env=hopper", "protocol=smoke", "progress=false",
-                    f"hydra.run.dir={out}"], cwd=REPO, check=True, capture_output=True,
-                   timeout=300)
+    subprocess.run(
+        [*TRAIN, "env=hopper", "protocol=smoke", "progress=false", f"hydra.run.dir={out}"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return out
 
 
@@ -66,8 +73,12 @@ def test_run_records_a_video_per_period_within_budget(hopper_run):
     views = read_blueprint(hopper_run / "run.rrd")["views"].values()
     assert [v["origin"] for v in views if v["name"].startswith("Behaviour")] == ["/behaviour"]
     assert check_run(hopper_run)[0] == 0
-    p = subprocess.run([rerun_cli(), "rrd", "verify", str(hopper_run / "run.rrd")],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [rerun_cli(), "rrd", "verify", str(hopper_run / "run.rrd")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
 
 
@@ -97,11 +108,16 @@ def test_frame_selection():
     assert within_budget([b"x" * 10] * 3, 5) == [2]
 
 
-@pytest.mark.parametrize("override,needle", [
-    ("tracking.video.jpeg_quality=0", "tracking.video.jpeg_quality must be an integer in "
-                                      "[1, 95] (got 0)"),
-    ("tracking.video.max_kb=0", "tracking.video.max_kb must be >= 1 (kB per period)"),
-])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        (
+            "tracking.video.jpeg_quality=0",
+            "tracking.video.jpeg_quality must be an integer in [1, 95] (got 0)",
+        ),
+        ("tracking.video.max_kb=0", "tracking.video.max_kb must be >= 1 (kB per period)"),
+    ],
+)
 def test_bad_value_stops_with_one_line(tmp_path, override, needle):
     import re
 
@@ -119,8 +135,12 @@ def test_bad_value_stops_with_one_line(tmp_path, override, needle):
         validate(cfg)
     if "quality" in override:  # and as a user sees it
         run_dir = tmp_path / "r"
-        proc = subprocess.run([*TRAIN, "env=hopper", "protocol=smoke", override,
-                               f"hydra.run.dir={run_dir}"], cwd=REPO, capture_output=True,
-                              text=True, timeout=120)
+        proc = subprocess.run(
+            [*TRAIN, "env=hopper", "protocol=smoke", override, f"hydra.run.dir={run_dir}"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode != 0 and needle in proc.stderr
         assert "Traceback" not in proc.stderr and not run_dir.exists()

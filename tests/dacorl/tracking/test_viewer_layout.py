@@ -20,12 +20,20 @@ from dacorl.tracking.rrd_compact import compact_rrd
 MAX_QUICK_RRD = 2_000_000  # bytes: a quick navigation run's run.rrd (issue 19)
 
 
-def _write(path: Path, *, num_tasks=6, ipt=10, eval_every=5, nav_type=None, compact=True,
-           extra=()):
-    sink = RerunSink(path, name="t", iterations_per_task=ipt, logger=None, num_tasks=num_tasks,
-                     eval_every=eval_every, nav_type=nav_type, compact=compact)
-    records = list(quick_run_records(num_tasks=num_tasks, iterations_per_task=ipt,
-                                     eval_every=eval_every))
+def _write(path: Path, *, num_tasks=6, ipt=10, eval_every=5, nav_type=None, compact=True, extra=()):
+    sink = RerunSink(
+        path,
+        name="t",
+        iterations_per_task=ipt,
+        logger=None,
+        num_tasks=num_tasks,
+        eval_every=eval_every,
+        nav_type=nav_type,
+        compact=compact,
+    )
+    records = list(
+        quick_run_records(num_tasks=num_tasks, iterations_per_task=ipt, eval_every=eval_every)
+    )
     for topic, rec in [*records[:-1], *extra, records[-1]]:
         if topic is None:
             sink.flush()
@@ -45,7 +53,8 @@ def _chunks(path: Path) -> dict[str, list]:
         for c in RrdReader(path).stream():
             rb = c.to_record_batch()
             out.setdefault(c.entity_path, []).append(
-                {n: rb.column(n).to_pylist() for n in rb.schema.names})
+                {n: rb.column(n).to_pylist() for n in rb.schema.names}
+            )
     return out
 
 
@@ -82,7 +91,10 @@ def test_layout_answers_the_runs_questions(small_run):
     # one quantity scale per plot
     assert views["RL loss"]["contents"] == ["/train/loss/rl", "/train/loss/total"]
     assert views["Distillation and EWC losses"]["contents"] == [
-        "/train/loss/**", "- /train/loss/rl", "- /train/loss/total"]
+        "/train/loss/**",
+        "- /train/loss/rl",
+        "- /train/loss/total",
+    ]
     assert views["Gradient norm (before clipping)"]["origin"] == "/train/grad_norm"
     assert views["K_t: contexts so far"]["origin"] == "/context/K"
     assert views["ARI so far (assigned vs true contexts)"]["origin"] == "/context/ari"
@@ -90,10 +102,14 @@ def test_layout_answers_the_runs_questions(small_run):
     for gone in ("/context/period", "/context/assigned", "/context/true", "/test/per_task"):
         assert not any(q.startswith(gone) for q in shown), gone
     # heatmaps instead of per-task lines; the posterior and map as 2-D views
-    for name in ("Test return: tasks (rows) x tests (columns)",
-                 "Head used: tasks x tests (colour: context)",
-                 "Transfer R_i(j): task i x period j", "Context posterior at the period start",
-                 "Legend", "Behaviour: the period's task and its test episodes"):
+    for name in (
+        "Test return: tasks (rows) x tests (columns)",
+        "Head used: tasks x tests (colour: context)",
+        "Transfer R_i(j): task i x period j",
+        "Context posterior at the period start",
+        "Legend",
+        "Behaviour: the period's task and its test episodes",
+    ):
         assert views[name]["cls"] == "2D", name
     # Summary first among the tabs, and the one shown
     tabs = [c for c in bp["containers"].values() if c["kind"] == "Tabs"]
@@ -135,26 +151,52 @@ def test_heatmaps_hold_every_test(small_run):
     assert _latest(ch["/test/heatmap/returns"], "Transform3D:scale")[0][0] == pytest.approx(0.5)
     transfer = _image(ch["/test/transfer/matrix"], "DepthImage")
     last = [t for t in tests if t["iteration"] == 10]
-    np.testing.assert_allclose(transfer, np.stack([t["returns"] for t in last], axis=1),
-                               rtol=2e-3, atol=2e-2)
+    np.testing.assert_allclose(
+        transfer, np.stack([t["returns"] for t in last], axis=1), rtol=2e-3, atol=2e-2
+    )
 
 
 def test_behaviour_view_draws_task_and_paths(tmp_path):
     """Type III: goal and puddles from the period's task parameters; the test episodes'
     paths from an /episodes record, coloured by head."""
-    sink = RerunSink(tmp_path / "b.rrd", name="t", iterations_per_task=2, logger=None,
-                     nav_type=3, map_space="feature")
+    sink = RerunSink(
+        tmp_path / "b.rrd",
+        name="t",
+        iterations_per_task=2,
+        logger=None,
+        nav_type=3,
+        map_space="feature",
+    )
     params = [0.3, 0.3, -0.3, 0.2, 0.1, -0.4, 0.4, -0.1]
-    sink.log("/period", {"period": 0, "context": 0, "true_context": 0, "new_context": True,
-                         "num_contexts": 1, "task_params": params}, time.time_ns())
+    sink.log(
+        "/period",
+        {
+            "period": 0,
+            "context": 0,
+            "true_context": 0,
+            "new_context": True,
+            "num_contexts": 1,
+            "task_params": params,
+        },
+        time.time_ns(),
+    )
     paths = [[[0, 0], [0.1, -0.05], [0.2, -0.1]], [[0, 0], [0.05, 0.1]]]
-    sink.log("/episodes", {"global_iteration": 2, "period": 0, "policy_keys": [0, 0],
-                           "returns": [-1.5, -2.0], "paths": paths}, time.time_ns())
+    sink.log(
+        "/episodes",
+        {
+            "global_iteration": 2,
+            "period": 0,
+            "policy_keys": [0, 0],
+            "returns": [-1.5, -2.0],
+            "paths": paths,
+        },
+        time.time_ns(),
+    )
     sink.close()
     ch = _chunks(tmp_path / "b.rrd")
-    assert _latest(ch["/behaviour/goal"], "Points2D:positions")[0] == pytest.approx([.4, .1])
+    assert _latest(ch["/behaviour/goal"], "Points2D:positions")[0] == pytest.approx([0.4, 0.1])
     assert len(_latest(ch["/behaviour/puddles"], "Points2D:positions")) == 3
-    assert _latest(ch["/behaviour/puddles"], "Points2D:radii") == pytest.approx([.1, .15, .2])
+    assert _latest(ch["/behaviour/puddles"], "Points2D:radii") == pytest.approx([0.1, 0.15, 0.2])
     strips = _latest(ch["/behaviour/paths"], "LineStrips2D:strips")
     assert len(strips) == 2 and strips[0][-1] == pytest.approx([0.2, 0.1])
     assert _latest(ch["/behaviour/paths"], "LineStrips2D:class_ids") == [0, 0]
@@ -168,8 +210,9 @@ def test_quick_run_file_small_verified_and_compacted(tmp_path):
     size = path.stat().st_size
     assert size <= MAX_QUICK_RRD, size
     assert not list(tmp_path.glob("*.optimizing"))
-    p = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        [rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     from rerun.chunk import RrdReader
 
@@ -224,8 +267,14 @@ def test_period_episodes_record(tmp_path):
         assert np.abs(np.diff(p, axis=0)).max() <= 0.1 + 1e-9
     assert len(rec["puddles"]) == 3 and len(rec["goal"]) == 2
     # the sink draws it
-    sink = RerunSink(tmp_path / "e.rrd", name="t", iterations_per_task=4, logger=None,
-                     nav_type=3, map_space="feature")
+    sink = RerunSink(
+        tmp_path / "e.rrd",
+        name="t",
+        iterations_per_task=4,
+        logger=None,
+        nav_type=3,
+        map_space="feature",
+    )
     sink.log("/episodes", rec, time.time_ns())
     sink.close()
     ch = _chunks(tmp_path / "e.rrd")
