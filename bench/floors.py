@@ -137,7 +137,7 @@ def _episodes(
 ) -> dict:
     """Closed-loop episodes, one per goal: section timings, and the buffers if ``record``."""
     t_start = time.perf_counter()
-    n, m, fs, dim = len(goals), sim.m, sim.fs, sim.raw_dim + 1
+    n, m, dim = len(goals), sim.m, sim.raw_dim + 1
     datas = sim.reset(n, rng)
     t_s = time.perf_counter()
     state0 = sim.state(datas)  # for physics_c only: not part of the floor's time
@@ -157,12 +157,7 @@ def _episodes(
         t1 = time.perf_counter()
         ctrl = np.clip(a, -1, 1)
         live = np.flatnonzero(alive)
-        for b in live:
-            d = datas[b]
-            d.ctrl[:] = ctrl[b]
-            mujoco.mj_step(m, d, nstep=fs)
-            if sim.name == "ant":
-                mujoco.mj_rnePostConstraint(m, d)
+        _step(sim, datas, ctrl, live)
         t2 = time.perf_counter()
         t_phys, t_fwd = t_phys + t2 - t1, t_fwd + t1 - t0
         if record:
@@ -190,6 +185,17 @@ def _episodes(
         "mask": mask[: t + 1],
         "state0": state0,
     }
+
+
+def _step(sim: _Sim, datas: list, ctrl: np.ndarray, live: np.ndarray) -> None:
+    """One control step of the live episodes: ``frame_skip`` physics steps each."""
+    m, fs = sim.m, sim.fs
+    for b in live:
+        d = datas[b]
+        d.ctrl[:] = ctrl[b]
+        mujoco.mj_step(m, d, nstep=fs)
+        if sim.name == "ant":
+            mujoco.mj_rnePostConstraint(m, d)
 
 
 def _physics_c(sim: _Sim, state0: np.ndarray, actions: np.ndarray) -> float:

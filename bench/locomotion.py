@@ -130,16 +130,7 @@ def _bench(env_name: str, iterations: int) -> dict:
     perm = rng.permutation(family.obs_dim)
     env = AugmentedBatch(family, np.full((BATCH, 1), family.spec.v_max / 2), perm, rng)
 
-    # Snapshot each iteration's initial states so its physics can be replayed exactly.
-    starts: list[tuple[np.ndarray, np.ndarray]] = []
-    dyn_reset = env.dynamics.reset
-
-    def reset_and_record():
-        raw = dyn_reset()
-        starts.append((env.dynamics.qpos.copy(), env.dynamics.qvel.copy()))
-        return raw
-
-    env.dynamics.reset = reset_and_record
+    starts = _record_starts(env)
 
     def act(o):
         return policy.act_numpy(o, 0, rng)
@@ -162,33 +153,65 @@ def _bench(env_name: str, iterations: int) -> dict:
     algo.update(collect(env, act, family.horizon), 0)
     starts.clear()
     for i in range(iterations):
-        # (d) the runner's iteration: collect + update
-        t0 = time.perf_counter()
-        ro = collect(env, act, family.horizon)
-        t1 = time.perf_counter()
-        algo.update(ro, 0)
-        t2 = time.perf_counter()
-        rows["collect"].append(t1 - t0)
-        rows["iteration"].append(t2 - t0)
-        rows["steps"].append(ro.num_steps)
-        rows["calls"].append(len(ro.mask))
-        # (a) the same env steps, physics alone
-        qpos0, qvel0 = starts[i]
-        rows["physics"].append(_replay_physics(family, qpos0, qvel0, ro.actions, ro.mask))
-        # (b) the same policy forwards
-        t0 = time.perf_counter()
-        for t in range(len(ro.mask)):
-            policy.act_numpy(ro.obs[t], 0, rng)
-        rows["policy"].append(time.perf_counter() - t0)
-        # (c) one PPO update on the same states
-        t0 = time.perf_counter()
-        algo.update(ro, 0)
-        rows["update"].append(time.perf_counter() - t0)
-        rows["physics_full"].append(_full_physics(family, rng, family.horizon))
-        # (e) gymnasium's vector env for comparison
-        rows["sync_vector_env"].append(_sync_vector_env(env_name, rng, family.horizon))
+        _iteration(env_name, family, env, act, policy, algo, rng, starts, i, rows)
 
     return _summary(env_name, iterations, family.horizon, rows)
+
+
+def _record_starts(env: AugmentedBatch) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Snapshot each iteration's initial states so its physics can be replayed exactly: the
+    list the env's resets append (qpos, qvel) to from now on."""
+    starts: list[tuple[np.ndarray, np.ndarray]] = []
+    dyn_reset = env.dynamics.reset
+
+    def reset_and_record():
+        raw = dyn_reset()
+        starts.append((env.dynamics.qpos.copy(), env.dynamics.qvel.copy()))
+        return raw
+
+    env.dynamics.reset = reset_and_record
+    return starts
+
+
+def _iteration(
+    env_name: str,
+    family: LocomotionFamily,
+    env: AugmentedBatch,
+    act,
+    policy: MultiHeadPolicy,
+    algo: PPO,
+    rng: np.random.Generator,
+    starts: list[tuple[np.ndarray, np.ndarray]],
+    i: int,
+    rows: dict[str, list[float]],
+) -> None:
+    """One measured iteration (the runner's, then its parts alone), appended to ``rows``;
+    ``starts[i]``: its initial states (recorded by its collection)."""
+    # (d) the runner's iteration: collect + update
+    t0 = time.perf_counter()
+    ro = collect(env, act, family.horizon)
+    t1 = time.perf_counter()
+    algo.update(ro, 0)
+    t2 = time.perf_counter()
+    rows["collect"].append(t1 - t0)
+    rows["iteration"].append(t2 - t0)
+    rows["steps"].append(ro.num_steps)
+    rows["calls"].append(len(ro.mask))
+    # (a) the same env steps, physics alone
+    qpos0, qvel0 = starts[i]
+    rows["physics"].append(_replay_physics(family, qpos0, qvel0, ro.actions, ro.mask))
+    # (b) the same policy forwards
+    t0 = time.perf_counter()
+    for t in range(len(ro.mask)):
+        policy.act_numpy(ro.obs[t], 0, rng)
+    rows["policy"].append(time.perf_counter() - t0)
+    # (c) one PPO update on the same states
+    t0 = time.perf_counter()
+    algo.update(ro, 0)
+    rows["update"].append(time.perf_counter() - t0)
+    rows["physics_full"].append(_full_physics(family, rng, family.horizon))
+    # (e) gymnasium's vector env for comparison
+    rows["sync_vector_env"].append(_sync_vector_env(env_name, rng, family.horizon))
 
 
 def _summary(env_name: str, iterations: int, horizon: int, rows: dict[str, list[float]]) -> dict:

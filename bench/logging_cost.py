@@ -35,69 +35,13 @@ def quick_run_records(
     t0 = time.perf_counter()
     r_ave: list[float] = []
     for period in range(num_tasks):
-        feat = centres[period % 4] + 0.05 * rng.normal(size=feature_dim)
-        new = period < 4
-        if new:
-            cents.append(feat)
-        k = len(cents)
-        yield (
-            "/period",
-            {
-                "period": period,
-                "context": period % 4,
-                "true_context": period % 4,
-                "new_context": new,
-                "feature": feat,
-                "task_params": rng.uniform(-0.5, 0.5, size=2),
-                "num_contexts": k,
-                "posterior": rng.dirichlet(np.ones(k + 1)).tolist(),
-                "counts": [1.0] * k,
-                "centroids": np.stack(cents).tolist(),
-            },
-        )
-        if new:
-            yield (
-                "/event",
-                {
-                    "global_iteration": period * iterations_per_task,
-                    "kind": "new_context",
-                    "text": f"context {k - 1}",
-                },
-            )
+        yield from _period_start(rng, centres, cents, period, iterations_per_task)
         for it in range(iterations_per_task):
             gi = period * iterations_per_task + it + 1
-            rec = {
-                "global_iteration": gi,
-                "period": period,
-                "iteration": it + 1,
-                "context": period % 4,
-                "train_return": float(rng.normal(-50, 10)),
-                "loss_rl": float(rng.normal()),
-                "loss_total": float(rng.normal()),
-                "grad_norm": float(rng.uniform()),
-                "wall_time_s": time.perf_counter() - t0,
-            }
-            if period:
-                rec["loss_distill"] = float(rng.uniform())
-            yield "/train", rec
+            yield "/train", _train_record(rng, period, it, gi, t0)
             if (it + 1) % eval_every:
                 continue
-            returns = rng.normal(-50, 10, size=num_tasks)
-            r_ave.append(float(returns.mean()))
-            yield (
-                "/test",
-                {
-                    "global_iteration": gi,
-                    "period": period,
-                    "iteration": it + 1,
-                    "returns": returns,
-                    "policy_keys": rng.integers(0, 4, size=num_tasks),
-                    "R_ave": r_ave[-1],
-                    "R_bar_ave": float(np.mean(r_ave)),
-                    "forgetting": float(rng.normal()) if period else None,
-                    "wall_time_s": time.perf_counter() - t0,
-                },
-            )
+            yield "/test", _test_record(rng, period, it, gi, num_tasks, r_ave, t0)
             yield None, {}
     yield (
         "/summary",
@@ -108,6 +52,89 @@ def quick_run_records(
             "iterations": num_tasks * iterations_per_task,
         },
     )
+
+
+def _period_start(
+    rng: np.random.Generator,
+    centres: np.ndarray,
+    cents: list[np.ndarray],
+    period: int,
+    iterations_per_task: int,
+) -> Iterator[tuple[str, dict]]:
+    """A period's ``/period`` record, and a ``/event`` when its context is new (``cents``: the
+    contexts' centroids so far, appended to)."""
+    feat = centres[period % 4] + 0.05 * rng.normal(size=centres.shape[1])
+    new = period < 4
+    if new:
+        cents.append(feat)
+    k = len(cents)
+    yield (
+        "/period",
+        {
+            "period": period,
+            "context": period % 4,
+            "true_context": period % 4,
+            "new_context": new,
+            "feature": feat,
+            "task_params": rng.uniform(-0.5, 0.5, size=2),
+            "num_contexts": k,
+            "posterior": rng.dirichlet(np.ones(k + 1)).tolist(),
+            "counts": [1.0] * k,
+            "centroids": np.stack(cents).tolist(),
+        },
+    )
+    if new:
+        yield (
+            "/event",
+            {
+                "global_iteration": period * iterations_per_task,
+                "kind": "new_context",
+                "text": f"context {k - 1}",
+            },
+        )
+
+
+def _train_record(rng: np.random.Generator, period: int, it: int, gi: int, t0: float) -> dict:
+    """The ``/train`` record of iteration ``it`` (0-based) of ``period``."""
+    rec = {
+        "global_iteration": gi,
+        "period": period,
+        "iteration": it + 1,
+        "context": period % 4,
+        "train_return": float(rng.normal(-50, 10)),
+        "loss_rl": float(rng.normal()),
+        "loss_total": float(rng.normal()),
+        "grad_norm": float(rng.uniform()),
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    if period:
+        rec["loss_distill"] = float(rng.uniform())
+    return rec
+
+
+def _test_record(
+    rng: np.random.Generator,
+    period: int,
+    it: int,
+    gi: int,
+    num_tasks: int,
+    r_ave: list[float],
+    t0: float,
+) -> dict:
+    """The ``/test`` record after iteration ``it``; appends its R_ave to ``r_ave``."""
+    returns = rng.normal(-50, 10, size=num_tasks)
+    r_ave.append(float(returns.mean()))
+    return {
+        "global_iteration": gi,
+        "period": period,
+        "iteration": it + 1,
+        "returns": returns,
+        "policy_keys": rng.integers(0, 4, size=num_tasks),
+        "R_ave": r_ave[-1],
+        "R_bar_ave": float(np.mean(r_ave)),
+        "forgetting": float(rng.normal()) if period else None,
+        "wall_time_s": time.perf_counter() - t0,
+    }
 
 
 def _push(sinks: list[Sink], records: list) -> float:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 
 import gymnasium as gym
@@ -166,11 +167,8 @@ def _gym_loop(
     opt.step()
 
 
-def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> dict:
-    """Medians (ms) of the jobs above over ``repeats`` interleaved rounds, and their ratios to
-    ``floor`` (and of the DaCoRL iterations to the floor with the same distillation math)."""
-    use_one_thread()
-    torch.manual_seed(0)
+def _jobs(env_name: str) -> dict[str, Callable[[], None]]:
+    """The timed jobs (module doc), each one iteration, on a fresh setup of ``env_name``."""
     nav_type = int(env_name[-1])
     env = EnvConfig(name=env_name, family="navigation", nav_type=nav_type)
     setup = build_setup({"env": asdict(env), "tasks": {**asdict(TasksConfig()), "num_unseen": 0}})
@@ -209,6 +207,11 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
         **{k: runner_iteration(m) for k, m in methods.items()},
         "gym_loop": lambda: _gym_loop(gym_policy, gym_opt, nav_type, seq.params[0], rng),
     }
+    return jobs
+
+
+def _time_jobs(jobs: dict[str, Callable[[], None]], repeats: int) -> dict[str, list[float]]:
+    """Milliseconds of each job per round, after a warm-up; rounds interleave the jobs."""
     times: dict[str, list[float]] = {k: [] for k in jobs}
     for f in jobs.values():  # warm-up
         f()
@@ -219,6 +222,15 @@ def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> d
             t0 = time.perf_counter()
             f()
             times[k].append((time.perf_counter() - t0) * 1e3)
+    return times
+
+
+def bench_navigation(env_name: str = "navigation_type1", repeats: int = 20) -> dict:
+    """Medians (ms) of the jobs above over ``repeats`` interleaved rounds, and their ratios to
+    ``floor`` (and of the DaCoRL iterations to the floor with the same distillation math)."""
+    use_one_thread()
+    torch.manual_seed(0)
+    times = _time_jobs(_jobs(env_name), repeats)
     med = {k: statistics.median(v) for k, v in times.items()}
     out = {"env": env_name, "repeats": repeats, "median_ms": med}
     out["ratio_to_floor"] = {k: med[k] / med["floor"] for k in med if k != "floor"}

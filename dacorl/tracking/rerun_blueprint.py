@@ -40,7 +40,25 @@ def run_blueprint(
     """``num_tasks`` frames the heatmaps (else they fit what is there);
     ``behaviour``: a view of the test episodes (navigation: paths, goal and puddles);
     ``video``: a view of a test episode per period (MuJoCo: ``behaviour/video``)."""
-    curves = rrb.Horizontal(
+    curves, training, heatmaps = _curves(), _training(), _heatmaps(num_tasks)
+    bottom = _bottom(map_title, behaviour=behaviour, video=video)
+    return rrb.Blueprint(
+        rrb.Vertical(
+            curves,
+            training,
+            heatmaps,
+            rrb.Horizontal(*bottom, column_shares=[1.6, 1, 1, 1][: len(bottom)]),
+            row_shares=[1, 1, 1.2, 1.5],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="iteration", play_state="following", state="collapsed"),
+    )
+
+
+def _curves() -> rrb.Horizontal:
+    """Row 1: test return, forgetting so far, training return, K_t over the ARI so far."""
+    return rrb.Horizontal(
         series(
             "Test return: R_ave, R-bar_ave so far",
             "/metrics",
@@ -58,7 +76,12 @@ def run_blueprint(
             ),
         ),
     )
-    training = rrb.Horizontal(
+
+
+def _training() -> rrb.Horizontal:
+    """Row 2: the losses, the gradient norm (other training signals in a tab beside it), the
+    latest test's return per task."""
+    return rrb.Horizontal(
         series("RL loss", "/train/loss", ["/train/loss/rl", "/train/loss/total"]),
         series(
             "Distillation and EWC losses",
@@ -79,8 +102,12 @@ def run_blueprint(
             plot_legend=rrb.PlotLegend(visible=False),
         ),
     )
+
+
+def _heatmaps(num_tasks: int | None) -> rrb.Horizontal:
+    """Row 3: tasks x tests test return and head used, and the transfer matrix R_i(j)."""
     # a period is one unit wide in the tasks x tests images: they are as wide as R_i(j)
-    heatmaps = rrb.Horizontal(
+    return rrb.Horizontal(
         _image_view(
             "Test return: tasks (rows) x tests (columns)",
             "/test/heatmap",
@@ -97,6 +124,11 @@ def run_blueprint(
         ),
         _image_view("Transfer R_i(j): task i x period j", "/test/transfer", num_tasks, num_tasks),
     )
+
+
+def _bottom(map_title: str, *, behaviour: bool, video: bool) -> list:
+    """Row 4: the context map and legend, the posterior, the behaviour view (navigation or
+    MuJoCo, if any) and the Summary, Events, Log, Config tabs."""
     bottom: list = [
         rrb.Horizontal(
             rrb.Spatial2DView(name=map_title, origin="/context/map"),
@@ -136,18 +168,7 @@ def run_blueprint(
             active_tab="Summary",
         )
     )
-    return rrb.Blueprint(
-        rrb.Vertical(
-            curves,
-            training,
-            heatmaps,
-            rrb.Horizontal(*bottom, column_shares=[1.6, 1, 1, 1][: len(bottom)]),
-            row_shares=[1, 1, 1.2, 1.5],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(timeline="iteration", play_state="following", state="collapsed"),
-    )
+    return bottom
 
 
 _KINDS = {1: "Tabs", 2: "Horizontal", 3: "Vertical", 4: "Grid"}
@@ -158,6 +179,22 @@ def read_blueprint(path) -> dict:
     ``views`` (id -> name, class, origin, contents and the view's properties, e.g.
     ``TimeAxis:view_range``), ``containers`` (id -> kind, contents, active_tab), ``root``,
     ``panels`` (time_panel etc. -> their fields), and ``order``: the view names depth first."""
+    ents = _entities(path)
+    views, containers = _views_and_containers(ents)
+    root = _root(ents)
+    panels = {p.strip("/"): f for p, f in ents.items() if p.endswith("_panel")}
+    order = _order(root, views, containers)
+    return {
+        "views": views,
+        "containers": containers,
+        "root": root,
+        "panels": panels,
+        "order": order,
+    }
+
+
+def _entities(path) -> dict[str, dict]:
+    """Entity path -> the last value of each of its component fields, from the blueprint."""
     from rerun.chunk import RrdReader
 
     reader = RrdReader(path)
@@ -173,6 +210,11 @@ def read_blueprint(path) -> dict:
             if vals and ":" in name:
                 v = vals[-1]
                 e[name] = v[0] if isinstance(v, list) and len(v) == 1 else v
+    return ents
+
+
+def _views_and_containers(ents: dict[str, dict]) -> tuple[dict, dict]:
+    """The views (id -> name, class, origin, contents, properties) and the containers."""
     views, containers = {}, {}
     for path_, fields in ents.items():
         parts = path_.strip("/").split("/")
@@ -196,12 +238,20 @@ def read_blueprint(path) -> dict:
                 "contents": c if isinstance(c, list) else [c],
                 "active_tab": fields.get("ContainerBlueprint:active_tab"),
             }
+    return views, containers
+
+
+def _root(ents: dict[str, dict]) -> str:
+    """The id of the viewport's root container."""
     root = ents.get("/viewport", {}).get("ViewportBlueprint:root_container") or ""
     if isinstance(root, list) and len(root) == 16:  # a UUID's bytes
         root = str(uuid.UUID(bytes=bytes(root)))
     root = str(root).split("/")[-1]
-    panels = {p.strip("/"): f for p, f in ents.items() if p.endswith("_panel")}
+    return root
 
+
+def _order(root: str, views: dict, containers: dict) -> list[str]:
+    """The view names, depth first from the root container."""
     order: list[str] = []
 
     def walk(ref: str) -> None:
@@ -212,10 +262,4 @@ def read_blueprint(path) -> dict:
             walk(child)
 
     walk(f"container/{root}")
-    return {
-        "views": views,
-        "containers": containers,
-        "root": root,
-        "panels": panels,
-        "order": order,
-    }
+    return order

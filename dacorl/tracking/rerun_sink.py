@@ -20,7 +20,6 @@ a killed run's file is what the flushes (one per test) wrote.
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import sys
@@ -29,7 +28,6 @@ from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -37,7 +35,8 @@ from dacorl.tracking.base import Sink
 from dacorl.tracking.rerun_blueprint import run_blueprint
 from dacorl.tracking.rerun_draw import Behaviour, Contexts, Heatmaps
 from dacorl.tracking.rerun_logs import LogHandler, flatten
-from dacorl.tracking.rerun_style import ANNOTATED, context_annotation, up
+from dacorl.tracking.rerun_style import ANNOTATED, context_annotation
+from dacorl.tracking.rerun_topics import TopicLogging
 from dacorl.tracking.rrd_compact import compact_rrd, rerun_cli
 from dacorl.tracking.video import VideoLike, enabled_video
 
@@ -51,8 +50,6 @@ LIVE_FLUSH_TIMEOUT_S = 2.0
 #: Writing a file only, chunks are cut at the flushes (one per test), not every 200 ms: fewer,
 #: larger chunks (a live viewer keeps rerun's default tick)
 FILE_BATCHER = dict(flush_tick=timedelta(seconds=3600), flush_num_bytes=8 << 20)
-#: /train keys that index the record rather than measure something
-_TRAIN_IDS = {"global_iteration", "period", "iteration", "context", "wall_time_s"}
 
 
 def default_blueprint(map_title: str, **kw) -> rrb.Blueprint:
@@ -66,7 +63,30 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-class RerunSink(Sink):
+def _blueprint(
+    map_space: str, num_tasks: int | None, nav_type: int | None, video: VideoLike
+) -> rrb.Blueprint:
+    """The layout saved in the file, titled for the context map's space."""
+    title = (
+        "Contexts: task goals" if map_space == "task_params" else "Contexts: features (PC1, PC2)"
+    )
+    return run_blueprint(
+        title, num_tasks=num_tasks, behaviour=nav_type is not None, video=video is not None
+    )
+
+
+def _behaviour(rec: rr.RecordingStream, nav_type: int | None, video: VideoLike) -> Behaviour | None:
+    """The behaviour view: navigation's scene and paths, or MuJoCo's video, or none."""
+    return (
+        Behaviour(rec, nav_type)
+        if nav_type is not None
+        else Behaviour(rec, 0, video=video)
+        if video is not None
+        else None
+    )
+
+
+class RerunSink(TopicLogging, Sink):
     """Writes ``path`` (a ``.rrd``); with ``spawn`` also streams to a live viewer.
 
     ``num_tasks`` and ``eval_every`` frame the heatmaps (optional); ``nav_type`` (navigation)
@@ -97,25 +117,9 @@ class RerunSink(Sink):
         live = spawn and _has_display()
         batcher = None if live else rr.ChunkBatcherConfig(**FILE_BATCHER)
         self.rec = rr.RecordingStream(APPLICATION_ID, batcher_config=batcher)
-        title = (
-            "Contexts: task goals"
-            if map_space == "task_params"
-            else "Contexts: features (PC1, PC2)"
-        )
         video = enabled_video(video) if nav_type is None else None
-        self._open(
-            run_blueprint(
-                title, num_tasks=num_tasks, behaviour=nav_type is not None, video=video is not None
-            ),
-            spawn,
-        )
-        # our own timelines only: log_tick/log_time would duplicate wall_time in every row
-        self.rec.set_log_tick_enabled(False)
-        self.rec.set_log_time_enabled(False)
-        self.rec.send_recording_name(name)
-        if properties:
-            self.rec.send_property("config", rr.AnyValues(**flatten(properties)))
-        self.rec.log("/", context_annotation(), static=True)
+        self._open(_blueprint(map_space, num_tasks, nav_type, video), spawn)
+        self._start_recording(name, properties)
         self._annotated = ANNOTATED
         self._viewer_ok = True
         self._gi = 0
@@ -123,13 +127,7 @@ class RerunSink(Sink):
         self._closed = False
         self._heat = Heatmaps(self.rec, tpp, num_tasks)
         self._ctx = Contexts(self.rec, map_space)
-        self._behaviour = (
-            Behaviour(self.rec, nav_type)
-            if nav_type is not None
-            else Behaviour(self.rec, 0, video=video)
-            if video is not None
-            else None
-        )
+        self._behaviour = _behaviour(self.rec, nav_type, video)
         self._set_time(0, time.time_ns())
         self.rec.log(
             "run/summary",
@@ -142,6 +140,16 @@ class RerunSink(Sink):
         self._handler = LogHandler(self)
         if logger is not None:
             logger.addHandler(self._handler)
+
+    def _start_recording(self, name: str, properties: dict[str, Any] | None) -> None:
+        """The recording's name, the config as its properties, the contexts' annotation."""
+        # our own timelines only: log_tick/log_time would duplicate wall_time in every row
+        self.rec.set_log_tick_enabled(False)
+        self.rec.set_log_time_enabled(False)
+        self.rec.send_recording_name(name)
+        if properties:
+            self.rec.send_property("config", rr.AnyValues(**flatten(properties)))
+        self.rec.log("/", context_annotation(), static=True)
 
     @classmethod
     def from_config(cls, cfg, path: str | os.PathLike) -> RerunSink:
@@ -202,144 +210,6 @@ class RerunSink(Sink):
                         self.path,
                     )
         self.rec.save(self.path, default_blueprint=blueprint)
-
-    def _set_time(self, gi: int, time_ns: int) -> None:
-        self.rec.set_time("iteration", sequence=int(gi))
-        self.rec.set_time("wall_time", timestamp=np.datetime64(int(time_ns), "ns"))
-
-    def _event(self, text: str, level: str = "INFO") -> None:
-        self.rec.log("events", rr.TextLog(text, level=level))
-
-    # ---- Sink --------------------------------------------------------------------------------
-    def metadata(self, name: str, data: dict[str, str]) -> None:
-        if name == "config" and "yaml" in data:
-            self.rec.log("run/config", rr.TextDocument(data["yaml"]), static=True)
-        elif name == "tasks" and self.map_space == "task_params" and "params" in data:
-            p = np.asarray(json.loads(data["params"]), dtype=float)
-            if p.ndim == 2 and p.shape[1] == 2:
-                self.rec.log(
-                    "context/map/all_tasks",
-                    rr.Points2D(up(p), radii=0.006, colors=[160, 160, 160, 120]),
-                    static=True,
-                )
-        else:
-            self.rec.send_property(name, rr.AnyValues(**{k: str(v) for k, v in data.items()}))
-
-    def log(self, topic: str, record: dict, time_ns: int) -> None:
-        if topic == "/train":
-            self._train(record, time_ns)
-        elif topic == "/test":
-            self._test(record, time_ns)
-        elif topic == "/period":
-            self._period(record, time_ns)
-        elif topic == "/episodes":
-            self._episodes(record, time_ns)
-        elif topic == "/event":
-            self._gi = int(record.get("global_iteration", self._gi))
-            self._set_time(self._gi, time_ns)
-            self._event(f"{record.get('kind', 'event')}: {record.get('text', '')}", "WARN")
-        elif topic == "/summary":
-            self._summary(record, time_ns)
-
-    def _train(self, r: dict, time_ns: int) -> None:
-        """Buffered: one column per entity is sent at the next flush (a log call per value
-        was most of the sink's cost); the flushed file holds the same rows."""
-        self._gi = int(r["global_iteration"])
-        for k, v in r.items():
-            if k in _TRAIN_IDS or not isinstance(v, int | float) or isinstance(v, bool):
-                continue
-            if k == "train_return":
-                path = "train/return"
-            elif k.startswith("loss_"):
-                path = f"train/loss/{k[5:]}"
-            else:
-                path = f"train/{k}"
-            col = self._train_cols.setdefault(path, ([], [], []))
-            col[0].append(self._gi)
-            col[1].append(time_ns)
-            col[2].append(float(v))
-
-    def _send_train(self) -> None:
-        for path, (its, ts, vals) in self._train_cols.items():
-            self.rec.send_columns(
-                path,
-                indexes=[
-                    rr.TimeColumn("iteration", sequence=its),
-                    rr.TimeColumn("wall_time", timestamp=np.array(ts, dtype="datetime64[ns]")),
-                ],
-                columns=rr.Scalars.columns(scalars=vals),
-            )
-        self._train_cols = {}
-
-    def _test(self, r: dict, time_ns: int) -> None:
-        self._gi = int(r["global_iteration"])
-        self._set_time(self._gi, time_ns)
-        self.rec.log("metrics/R_ave", rr.Scalars(r["R_ave"]))
-        self.rec.log("metrics/R_bar_ave", rr.Scalars(r["R_bar_ave"]))
-        if r.get("forgetting") is not None:
-            self.rec.log("metrics/forgetting", rr.Scalars(r["forgetting"]))
-        returns = np.asarray(r["returns"], dtype=np.float32)
-        self.rec.log("test/returns", rr.BarChart(returns))
-        keys = r.get("policy_keys")
-        if keys is not None and len(keys) and int(np.max(keys)) >= self._annotated:
-            self._annotated = 2 * int(np.max(keys)) + 1
-            self.rec.log("/", context_annotation(self._annotated), static=True)
-        self._heat.test(r, self.ipt)
-
-    def _period(self, r: dict, time_ns: int) -> None:
-        p, z = int(r["period"]), int(r["context"])
-        self._gi = p * self.ipt
-        self._set_time(self._gi, time_ns)
-        k = int(r.get("num_contexts", z + 1))
-        if k > self._annotated:
-            self._annotated = 2 * k
-            self.rec.log("/", context_annotation(self._annotated), static=True)
-        truth = f" (true {r['true_context']})" if r.get("true_context") is not None else ""
-        self._event(f"period {p} starts: context {z}{truth}, K={k}")
-        if r.get("new_context"):
-            self._event(f"new context {z} at period {p} (K={k})", "WARN")
-        self._ctx.period(r, p, z)
-        if self._behaviour is not None:
-            self._behaviour.period_start(r.get("task_params"), p)
-
-    def _episodes(self, r: dict, time_ns: int) -> None:
-        """Test episodes at a period's end: navigation paths, MuJoCo video."""
-        self._gi = int(r.get("global_iteration", self._gi))
-        self._set_time(self._gi, time_ns)
-        if self._behaviour is not None:
-            self._behaviour.episodes(r, time_ns)
-
-    def _summary(self, s: dict, time_ns: int) -> None:
-        self._gi = int(s.get("iterations", self._gi))
-        self._set_time(self._gi, time_ns)
-        self._heat.heatmap()  # every test, if the last period did not log them
-
-        def fmt(v):
-            return f"{v:.4g}" if isinstance(v, float) else str(v)
-
-        keys = (
-            "env",
-            "method",
-            "seed",
-            "protocol",
-            "R_bar_ave",
-            "forgetting",
-            "initial_performance",
-            "generalization",
-            "num_contexts",
-            "ari",
-            "iterations",
-            "env_steps",
-            "wall_time_s",
-        )
-        rows = "\n".join(f"| {k} | {fmt(s[k])} |" for k in keys if k in s)
-        self.rec.log(
-            "run/summary",
-            rr.TextDocument(f"| key | value |\n|---|---|\n{rows}\n", media_type="text/markdown"),
-        )
-        self._event(
-            f"run finished: R_bar_ave {fmt(s.get('R_bar_ave'))}, K_T {s.get('num_contexts')}"
-        )
 
     def flush(self) -> None:
         self._send_train()
