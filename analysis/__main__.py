@@ -7,18 +7,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
-from analysis.detection import choose_alpha, detection_results
-from analysis.load import ID_COLUMNS, discover, load_runs
-from analysis.results import PUBLISHED, export, is_results_dir, load_results
-from analysis.select import Context
+from analysis.cli_runs import DEFAULT_RUNS, _context, _report
+from analysis.detection import choose_alpha
+from analysis.load import load_runs
+from analysis.results import PUBLISHED, export, is_results_dir
 from analysis.style import ENVS, K_VALUES, NAVIGATION, TABLE3_EXPERIMENT
 
-DEFAULT_RUNS = "outputs"
 DEFAULT_OUT = {
     "tables": "outputs/paper/tables",
     "figures": "outputs/paper/figures",
@@ -26,81 +24,6 @@ DEFAULT_OUT = {
     "sigmas": str(PUBLISHED),
     "export": str(PUBLISHED),
 }
-
-
-def _load(args, out: Path, cache: Path | None):
-    """(runs or None, where they came from). ``--runs`` names a tree of run directories or a
-    results directory; without it: outputs/, else (a fresh clone) the committed results."""
-    if args.runs is not None:
-        root = Path(args.runs)
-        if is_results_dir(root):
-            return load_results(root), str(root)
-        return (load_runs(root, cache_dir=cache, exclude=[out]) if root.exists() else None), str(
-            root
-        )
-    root = Path(DEFAULT_RUNS)
-    if root.exists() and discover(root, exclude=[out]):
-        return load_runs(root, cache_dir=cache, exclude=[out]), DEFAULT_RUNS
-    if is_results_dir(PUBLISHED):
-        rs = load_results(PUBLISHED)
-        where = os.path.relpath(PUBLISHED)
-        print(
-            f"{DEFAULT_RUNS}/ holds no runs: using the committed results in {where}/ "
-            f"({len(rs.runs)} runs; --runs DIR reads others)"
-        )
-        return rs, where
-    return None, DEFAULT_RUNS
-
-
-def _context(args, out: Path, need_runs: bool = True):
-    cache = None if args.no_cache else Path(args.cache or out / ".cache")
-    rs, where = _load(args, out, cache) if need_runs else (None, DEFAULT_RUNS)
-    args.runs_used = where
-    det = detection_results(list(ENVS), cache)
-    runs = rs.runs if rs is not None else load_runs_empty()
-    return rs, Context(
-        runs=runs, defaults=det["defaults"], intervals=det["intervals"], protocol=args.protocol
-    )
-
-
-def load_runs_empty():
-    import pandas as pd
-
-    return pd.DataFrame(columns=[*ID_COLUMNS, "partial"])
-
-
-def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
-    """Partial runs, duplicates, runs left out, and the sweep commands that fill what is
-    missing (also written to <out>/missing.txt)."""
-    lines = []
-    if rs is not None and rs.duplicates:
-        lines.append(
-            f"{len(rs.duplicates)} run(s) repeat the config of another and were counted once:"
-        )
-        lines += [f"  {a} (same as {b})" for a, b in rs.duplicates]
-    if rs is not None and rs.unreadable:
-        lines.append(
-            f"{len(rs.unreadable)} run directory(ies) hold no config yet (just "
-            "started) and were skipped:"
-        )
-        lines += [f"  {p}" for p in rs.unreadable]
-    if rs is not None and rs.broken:
-        lines.append(f"{len(rs.broken)} run directory(ies) cannot be read and were left out:")
-        lines += [f"  {p}: {why}" for p, why in rs.broken]
-    if not ctx.runs.empty and ctx.runs["partial"].any():
-        p = ctx.runs[ctx.runs["partial"]]
-        lines.append(f"{len(p)} partial run(s), used up to what they hold (flagged with †):")
-        lines += [f"  {r.path}: {r.status}" for r in p.itertuples()]
-        lines.append("To redo them:")
-        lines += [f"  {c}" for c in extra]
-    cmds = ctx.commands()
-    if cmds:
-        lines.append("Missing cells/panels; these sweeps fill them:")
-        lines += [f"  {c}" for c in cmds]
-    else:
-        lines.append("Nothing missing.")
-    (out / "missing.txt").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
 
 
 def _other_command(argv: list[str]) -> int | None:

@@ -28,25 +28,37 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.load import ID_COLUMNS, RunSet
+from analysis.load import RunSet
+from analysis.results_read import (
+    _CURVE_COLUMNS,
+    _TRAIN_COLUMNS,
+    CURVES,
+    FORMAT_VERSION,
+    MANIFEST,
+    PUBLISHED,
+    RUNS_CSV,
+    SUMMARIES,
+    TESTS,
+    TRAIN,
+    StoredRunSet,
+    _git_columns,
+    is_results_dir,
+    load_results,
+    load_summaries,
+)
 from dacorl.files import write_atomic
 
-FORMAT_VERSION = 1
-MANIFEST = "results.json"
-RUNS_CSV = "runs.csv"
-CURVES = "curves.csv.gz"
-TRAIN = "train.csv.gz"
-SUMMARIES = "summaries.jsonl.gz"
-TESTS = "test_returns.csv.gz"
-#: the published results, read by ``make tables`` / ``make figures`` when outputs/ has no runs
-PUBLISHED = Path(__file__).resolve().parent / "results"
-
-_CURVE_COLUMNS = ["path", "global_iteration", "period", "iteration", "R_ave"]
-_TRAIN_COLUMNS = ["run", "iteration", "train_return"]
-
-
-def is_results_dir(path: str | os.PathLike) -> bool:
-    return (Path(path) / MANIFEST).is_file()
+__all__ = [
+    "PUBLISHED",
+    "Exported",
+    "StoredRunSet",
+    "export",
+    "is_results_dir",
+    "load_results",
+    "load_summaries",
+    "on_main",
+    "provenance_problem",
+]
 
 
 def _write_gz(path: Path, text: str) -> None:
@@ -134,15 +146,6 @@ class Exported:
     kept: int  # runs already in ``out`` kept as they were
     partial: int  # partial runs of ``rs`` left out
     refused: list[tuple[str, str]]  # (path, reason): finished runs that may not be published
-
-
-def _git_columns(runs: pd.DataFrame, summaries: dict) -> pd.DataFrame:
-    """``runs`` with the commit and dirty flag its summaries record."""
-    git = [(summaries.get(p) or {}).get("git") or {} for p in runs["path"]]
-    return runs.assign(
-        commit=[g.get("commit") for g in git],
-        dirty=[None if g.get("dirty") is None else str(g["dirty"]).lower() for g in git],
-    )
 
 
 def _publishable(rs: RunSet, include_partial: bool, commits_on_main):
@@ -272,102 +275,3 @@ def _test_returns(rs: RunSet) -> pd.DataFrame:
         for i, ret in enumerate(rec.test_returns):
             rows.append((rec.path, i, " ".join(f"{x:.6g}" for x in ret)))
     return pd.DataFrame(rows, columns=["path", "test", "returns"])
-
-
-class StoredRunSet(RunSet):
-    """A :class:`RunSet` read back from a results directory (no per-run records)."""
-
-    def __init__(
-        self,
-        root: Path,
-        runs: pd.DataFrame,
-        curves: pd.DataFrame,
-        train: pd.DataFrame,
-        duplicates: list[tuple[str, str]],
-        tests: pd.DataFrame | None = None,
-    ):
-        super().__init__(root=root, records=[], duplicates=duplicates, runs=runs)
-        self._curves, self._train = curves, train
-        self._tests = pd.DataFrame(columns=["path", "test", "returns"]) if tests is None else tests
-
-    def test_returns(self) -> pd.DataFrame:
-        """path, test (index within the run), returns (the T values, space-separated)."""
-        return self._tests
-
-    def curves(self) -> pd.DataFrame:
-        return self._with_ids([self._curves], ["global_iteration", "period", "iteration", "R_ave"])
-
-    def train(self) -> pd.DataFrame:
-        return self._with_ids([self._train], ["period", "iteration", "train_return"])
-
-
-def load_results(path: str | os.PathLike) -> StoredRunSet:
-    """Read a results directory written by :func:`export`."""
-    path = Path(path)
-    manifest = json.loads((path / MANIFEST).read_text())
-    if manifest.get("format") != FORMAT_VERSION:
-        raise ValueError(
-            f"{path / MANIFEST}: format {manifest.get('format')!r}, this "
-            f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
-            "python -m analysis export"
-        )
-    str_cols = {
-        c: str
-        for c in (
-            "path",
-            "env",
-            "method",
-            "protocol",
-            "head_init",
-            "status",
-            "commit",
-            "dirty",
-            "assignments",
-        )
-    }
-    runs = pd.read_csv(path / RUNS_CSV, dtype=str_cols, keep_default_na=True)
-    if "status" in runs:
-        runs["status"] = runs["status"].fillna("")
-    if "commit" not in runs or "assignments" not in runs:
-        # exports before 2026-12-17 lack these columns: the summaries hold them
-        summaries = load_summaries(path) if (path / SUMMARIES).exists() else {}
-        if "commit" not in runs:
-            runs = _git_columns(runs, summaries)
-        if "assignments" not in runs:
-            runs["assignments"] = [
-                " ".join(map(str, (summaries.get(p) or {}).get("context_assignments") or []))
-                for p in runs["path"]
-            ]
-    runs["assignments"] = runs["assignments"].fillna("")
-    curves = pd.read_csv(path / CURVES, dtype={"path": str})
-    train = pd.read_csv(path / TRAIN)
-    paths = runs["path"].to_numpy()
-    train = pd.DataFrame(
-        {
-            "path": paths[train["run"].to_numpy()] if len(train) else [],
-            "period": -1,
-            "iteration": train["iteration"],
-            "train_return": train["train_return"],
-        }
-    )
-    missing = [c for c in ID_COLUMNS if c not in runs.columns]
-    if missing:
-        raise ValueError(f"{path / RUNS_CSV}: columns {missing} missing")
-    tests = None
-    if (path / TESTS).exists():  # exports before 2026-12-16 have no per-test returns
-        t = pd.read_csv(path / TESTS, dtype={"returns": str}, keep_default_na=False)
-        tests = pd.DataFrame(
-            {
-                "path": paths[t["run"].to_numpy()] if len(t) else [],
-                "test": t["test"],
-                "returns": t["returns"],
-            }
-        )
-    dup = [(a, b) for a, b in manifest.get("duplicates", [])]
-    return StoredRunSet(path, runs, curves, train, dup, tests)
-
-
-def load_summaries(path: str | os.PathLike) -> dict[str, dict]:
-    """path -> summary of each finished run of a results directory."""
-    with gzip.open(Path(path) / SUMMARIES, "rt") as f:
-        return {d["path"]: d["summary"] for d in map(json.loads, f)}

@@ -29,11 +29,23 @@ def _per_env(ctx: Context, section: str, key: str) -> str:
 
 
 def settings_markdown(ctx: Context) -> str:
+    rows = _run_rows(ctx) + _method_rows()
+    out = [
+        "# What the platform sets, beside the paper",
+        "",
+        "Read from `conf/` and the composed env defaults when the tables were made.",
+        "",
+        "| setting | the paper | ours | why |",
+        "|:--|:--|:--|:--|",
+    ]
+    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    return "\n".join(out) + "\n"
+
+
+def _run_rows(ctx: Context) -> list[tuple[str, str, str, str]]:
+    """(setting, the paper, ours, why): training length, the detector and the tasks."""
     paper, quick = _yaml("protocol/paper.yaml"), _yaml("protocol/quick.yaml")
-    dac, cdkd = _yaml("method/dacorl.yaml"), _yaml("method/cdkd.yaml")
-    crl, llirl = _yaml("method/crlunsup_ewc.yaml"), _yaml("method/llirl.yaml")
-    fam = crl.get("per_family", {})
-    rows = [
+    return [
         (
             "training per task (`protocol`)",
             "1,000 policy iterations, a test every 100",
@@ -61,6 +73,15 @@ def settings_markdown(ctx: Context) -> str:
             _per_env(ctx, "tasks", "cluster_std") + " (fraction of each parameter's range)",
             "an environment choice (SPEC 1.1): visibly separate clusters",
         ),
+    ]
+
+
+def _method_rows() -> list[tuple[str, str, str, str]]:
+    """(setting, the paper, ours, why): the methods' own settings."""
+    dac, cdkd = _yaml("method/dacorl.yaml"), _yaml("method/cdkd.yaml")
+    crl, llirl = _yaml("method/crlunsup_ewc.yaml"), _yaml("method/llirl.yaml")
+    fam = crl.get("per_family", {})
+    return [
         (
             "distillation weight `method.kd_lambda`",
             "a value in [0, 1], not given",
@@ -93,16 +114,6 @@ def settings_markdown(ctx: Context) -> str:
             "docs/llirl.md",
         ),
     ]
-    out = [
-        "# What the platform sets, beside the paper",
-        "",
-        "Read from `conf/` and the composed env defaults when the tables were made.",
-        "",
-        "| setting | the paper | ours | why |",
-        "|:--|:--|:--|:--|",
-    ]
-    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
-    return "\n".join(out) + "\n"
 
 
 def write_settings(ctx: Context, out: Path) -> list[Path]:

@@ -54,7 +54,17 @@ def _interval_markdown(t: Table, ctx: Context) -> str:
             for x in (_range(t.cells[(r, c)]), _decades(t.cells[(r, c)]) or "-")
         ]
         out.append("| " + " | ".join([rl, *vals]) + " |")
-    out += [
+    out += _interval_beside(t, ctx)
+    notes = list(t.notes)
+    if any(v is None for v in t.cells.values()):
+        notes.append("*missing*: no detection results for that env.")
+    out += [f"- {n}" for n in notes]
+    return "\n".join(out) + "\n"
+
+
+def _interval_beside(t: Table, ctx: Context) -> list[str]:
+    """Per env, each K_T's ranges beside the paper's, and across learning seeds 0-4."""
+    out = [
         "",
         "Beside the paper, per env: ours (log grid, seed 0), ours on the paper's grid "
         "(0.001 steps in [0, 1], seed 0), the paper's, widths in decades; and over "
@@ -92,11 +102,7 @@ def _interval_markdown(t: Table, ctx: Context) -> str:
                 + " |"
             )
         out.append("")
-    notes = list(t.notes)
-    if any(v is None for v in t.cells.values()):
-        notes.append("*missing*: no detection results for that env.")
-    out += [f"- {n}" for n in notes]
-    return "\n".join(out) + "\n"
+    return out
 
 
 def _interval_latex(t: Table) -> str:

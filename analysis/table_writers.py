@@ -25,6 +25,28 @@ def to_markdown(t: Table, ctx: Context) -> str:
         return _interval_markdown(t, ctx)
     bold = _bold_set(t)
     out = [f"# Table {ROMAN[t.number]}: {_plain(t.caption)}", ""]
+    out += [_ours_line(t, bold) + ".", ""]
+    header = [t.corner.replace("$", "").replace("\\bar{\\mathcal{R}}", "R")] + [
+        lab for _, lab in t.cols
+    ]
+    out += ["| " + " | ".join(header) + " |", "|" + "|".join([":--"] + [":-:"] * len(t.cols)) + "|"]
+    for r, rl in t.rows:
+        out.append(
+            "| "
+            + " | ".join(
+                [rl] + [_text(t, t.cells[(r, c)], False, (r, c) in bold) for c, _ in t.cols]
+            )
+            + " |"
+        )
+    out += _beside_lines(t, bold, header[0])
+    notes = _markdown_notes(t, ctx)
+    if notes:
+        out += [""] + [f"- {n}" for n in notes]
+    return "\n".join(out) + "\n"
+
+
+def _ours_line(t: Table, bold: set) -> str:
+    """What our cells hold: the statistic, the protocol, what bold means, where the rest is."""
     what = {
         "stat": "mean ± std over seeds (sample std, ddof 1; one run: its value and n=1)",
         "interval": "alpha interval [lowest, highest]",
@@ -50,21 +72,13 @@ def to_markdown(t: Table, ctx: Context) -> str:
             f"; seeds and a 95% Student t interval of the mean per cell in {t.name}.csv "
             "(none for one run)"
         )
-    out += [line + ".", ""]
-    header = [t.corner.replace("$", "").replace("\\bar{\\mathcal{R}}", "R")] + [
-        lab for _, lab in t.cols
-    ]
-    out += ["| " + " | ".join(header) + " |", "|" + "|".join([":--"] + [":-:"] * len(t.cols)) + "|"]
-    for r, rl in t.rows:
-        out.append(
-            "| "
-            + " | ".join(
-                [rl] + [_text(t, t.cells[(r, c)], False, (r, c) in bold) for c, _ in t.cols]
-            )
-            + " |"
-        )
-    out += ["", "Beside the paper:", ""]
-    header = [header[0]] + [f"{lab} {who}" for _, lab in t.cols for who in ("(ours)", "(paper)")]
+    return line
+
+
+def _beside_lines(t: Table, bold: set, corner: str) -> list[str]:
+    """The table again, each of our cells beside the paper's."""
+    out = ["", "Beside the paper:", ""]
+    header = [corner] + [f"{lab} {who}" for _, lab in t.cols for who in ("(ours)", "(paper)")]
     out += [
         "| " + " | ".join(header) + " |",
         "|" + "|".join([":--"] + [":-:"] * (2 * len(t.cols))) + "|",
@@ -77,6 +91,11 @@ def to_markdown(t: Table, ctx: Context) -> str:
                 _paper_text(t, t.paper[(r, c)], False),
             ]
         out.append("| " + " | ".join([rl] + vals) + " |")
+    return out
+
+
+def _markdown_notes(t: Table, ctx: Context) -> list[str]:
+    """The table's notes, with which cells hold partial runs and which are missing."""
     notes = list(t.notes)
     partial = _partial_paths(t, ctx)
     if partial:
@@ -86,9 +105,7 @@ def to_markdown(t: Table, ctx: Context) -> str:
         )
     if any(v is None for v in t.cells.values()):
         notes.append("*missing*: no runs yet; the commands that fill them are in missing.txt.")
-    if notes:
-        out += [""] + [f"- {n}" for n in notes]
-    return "\n".join(out) + "\n"
+    return notes
 
 
 def to_latex(t: Table, ctx: Context) -> str:

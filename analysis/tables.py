@@ -76,6 +76,13 @@ _REEXPORTED = (
 
 def build_tables(ctx: Context) -> list[Table]:
     pv = load_paper_values()
+    t1, t2 = _return_tables(ctx, pv)
+    t4, t5, t6 = _sequence_tables(ctx, pv)
+    return [t1, t2, table3(ctx, pv), t4, t5, t6, table7(ctx, pv), table8(ctx, pv)]
+
+
+def _return_tables(ctx: Context, pv: dict) -> list[Table]:
+    """Tables I and II: R_bar_ave of every method, navigation then MuJoCo."""
     t1 = _method_table(
         ctx,
         pv,
@@ -99,6 +106,11 @@ def build_tables(ctx: Context) -> list[Table]:
         "table:mujoco_performance",
         "max",
     )
+    return [t1, t2]
+
+
+def _sequence_tables(ctx: Context, pv: dict) -> list[Table]:
+    """Tables IV-VI: initial performance, generalization and forgetting on every env."""
     envs = NAVIGATION + MUJOCO
     t4 = _method_table(
         ctx,
@@ -140,7 +152,7 @@ def build_tables(ctx: Context) -> list[Table]:
         "min",
         bold_top=2,
     )
-    return [t1, t2, table3(ctx, pv), t4, t5, t6, table7(ctx, pv), table8(ctx, pv)]
+    return [t4, t5, t6]
 
 
 def write_tables(ctx: Context, out: Path) -> list[Path]:

@@ -5,16 +5,9 @@ from __future__ import annotations
 
 from collections import Counter
 
-from analysis.claims.decide import (
-    SHAPE,
-    _evaluate,
-    _paper_agrees,
-    _paper_effect,
-    _Runs,
-    _shape_protocol,
-    _verdict,
-)
+from analysis.claims.decide import SHAPE, _evaluate, _Runs, _shape_protocol, _verdict
 from analysis.claims.model import PAPER_K, TRIVIAL_SHARE, VERDICT_PROTOCOL, Cmp, _lab
+from analysis.claims.paper_side import _paper_agrees, _paper_effect
 from analysis.claims.statements import _canon, comparisons, statements
 from analysis.select import Context
 

@@ -5,57 +5,25 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections import Counter
 
-import numpy as np
-
+from analysis.claims.cells import _cell, _effect, _n, _p, _paper_cell
 from analysis.claims.decide import _shape_protocol
+from analysis.claims.latex import to_latex
 from analysis.claims.model import FAMILIES, margins
 from analysis.select import Context
 from analysis.stats import ALPHA
 from analysis.style import ENV_LABELS
 
-
-def _num(x, digits: int = 2, signed: bool = True) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    s = f"{x:+.{digits}f}" if signed else f"{x:.{digits}f}"
-    return "+0.00" if s == "-0.00" else s
-
-
-def _p(x) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    return "<0.001" if x < 0.001 else f"{x:.3f}"
-
-
-def _effect(r: dict, pre: str) -> str:
-    eff, lo, hi = r[pre + "effect"], r[pre + "lo"], r[pre + "hi"]
-    if r["kind"] in ("alpha", "count"):
-        return r[pre + "note"] or "-"
-    signed = r["kind"] == "diff"
-    s = _num(eff, signed=signed)
-    if lo is not None and not (isinstance(lo, float) and math.isnan(lo)):
-        s += f" [{_num(lo, signed=signed)}, {_num(hi, signed=signed)}]"
-    return s
-
-
-def _n(r: dict, pre: str) -> str:
-    a, b = r[pre + "n_a"], r[pre + "n_b"]
-    if a is None:
-        return "-"
-    return str(a) if r["kind"] == "kvalue" else f"{a}/{b}"
-
-
-def _paper_cell(r: dict) -> str:
-    pe = r["paper_effect"]
-    if pe is None:
-        return "-"
-    if r["kind"] == "kvalue":
-        return f"{pe:g}"
-    s = _num(pe, signed=r["kind"] == "diff")
-    return s + (" (disagrees)" if r["paper_agrees"] == "no" else "")
+__all__ = [
+    "CSV_COLUMNS",
+    "STATEMENT_COLUMNS",
+    "header",
+    "statements_csv",
+    "to_csv",
+    "to_latex",
+    "to_markdown",
+]
 
 
 def header(ctx: Context, pv: dict) -> list[str]:
@@ -102,21 +70,7 @@ def to_markdown(
     statements only, pointing to claims.md for the comparisons)."""
     sp = _shape_protocol(ctx)
     out = ["# The paper's claims, ledger", ""] + header(ctx, pv) + [""]
-    counts = Counter(r["verdict"].split(" (")[0].split(":")[0] for r in srows)
-    out += [
-        "## Statements",
-        "",
-        "Verdicts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of "
-        f"{len(srows)} statements; {len(crows)} comparisons).",
-        "",
-        "| id | where | the paper says | comparisons | verdict | its own table | shape |",
-        "|:--|:--|:--|:--|:--|:--|:--|",
-    ]
-    for r in srows:
-        out.append(
-            f'| {r["sid"]} | {r["where"]} | "{r["quote"]}" | {_span(r["comparisons"])} '
-            f"| {r['verdict']} | {r['paper_agrees'] or '-'} | {r['shape'] or '-'} |"
-        )
+    out += _statement_lines(srows, crows)
     if summary:
         return (
             "\n".join(
@@ -133,41 +87,64 @@ def to_markdown(
         mine = [r for r in crows if r["family"] == fam]
         if not mine:
             continue
-        way = {"max": " (higher is better)", "min": " (lower is better)"}.get(better, "")
-        out += [
-            "",
-            f"## {title}{way}",
-            "",
-            f"| id | statements | env | claim | paper | n | ours (paper protocol) | test | "
-            f"Holm p | verdict | n ({sp or '-'}) | {sp or '-'} | shape |",
-            "|:--|:--|:--|:--|--:|:-:|:--|:--|--:|:--|:-:|:--|:--|",
-        ]
-        for r in mine:
-            out.append(
-                " | ".join(
-                    [
-                        f"| {r['id']}",
-                        r["statements"],
-                        ENV_LABELS.get(r["env"], r["env"]),
-                        r["claim"],
-                        _paper_cell(r),
-                        _n(r, ""),
-                        _effect(r, ""),
-                        (r["test"] or "")
-                        + (
-                            f", {r['note']}"
-                            if r["note"] and r["kind"] == "diff" and r["test"]
-                            else ""
-                        ),
-                        _p(r["p_holm"]),
-                        r["verdict"],
-                        _n(r, "shape_"),
-                        _effect(r, "shape_"),
-                        (r["shape"] or "-") + " |",
-                    ]
-                )
-            )
+        out += _family_lines(title, better, mine, sp)
     return "\n".join(out) + "\n"
+
+
+def _statement_lines(srows: list[dict], crows: list[dict]) -> list[str]:
+    """The statements section: the verdict counts and one row per statement."""
+    counts = Counter(r["verdict"].split(" (")[0].split(":")[0] for r in srows)
+    out = [
+        "## Statements",
+        "",
+        "Verdicts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f" (of "
+        f"{len(srows)} statements; {len(crows)} comparisons).",
+        "",
+        "| id | where | the paper says | comparisons | verdict | its own table | shape |",
+        "|:--|:--|:--|:--|:--|:--|:--|",
+    ]
+    for r in srows:
+        out.append(
+            f'| {r["sid"]} | {r["where"]} | "{r["quote"]}" | {_span(r["comparisons"])} '
+            f"| {r['verdict']} | {r['paper_agrees'] or '-'} | {r['shape'] or '-'} |"
+        )
+    return out
+
+
+def _family_lines(title: str, better: str, mine: list[dict], sp: str | None) -> list[str]:
+    """One family's section: its title, then one row per comparison."""
+    way = {"max": " (higher is better)", "min": " (lower is better)"}.get(better, "")
+    out = [
+        "",
+        f"## {title}{way}",
+        "",
+        f"| id | statements | env | claim | paper | n | ours (paper protocol) | test | "
+        f"Holm p | verdict | n ({sp or '-'}) | {sp or '-'} | shape |",
+        "|:--|:--|:--|:--|--:|:-:|:--|:--|--:|:--|:-:|:--|:--|",
+    ]
+    out += [_comparison_row(r) for r in mine]
+    return out
+
+
+def _comparison_row(r: dict) -> str:
+    return " | ".join(
+        [
+            f"| {r['id']}",
+            r["statements"],
+            ENV_LABELS.get(r["env"], r["env"]),
+            r["claim"],
+            _paper_cell(r),
+            _n(r, ""),
+            _effect(r, ""),
+            (r["test"] or "")
+            + (f", {r['note']}" if r["note"] and r["kind"] == "diff" and r["test"] else ""),
+            _p(r["p_holm"]),
+            r["verdict"],
+            _n(r, "shape_"),
+            _effect(r, "shape_"),
+            (r["shape"] or "-") + " |",
+        ]
+    )
 
 
 def _span(ids: str) -> str:
@@ -222,12 +199,6 @@ CSV_COLUMNS = (
 STATEMENT_COLUMNS = ("sid", "where", "quote", "comparisons", "verdict", "paper_agrees", "shape")
 
 
-def _cell(x) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return ""
-    return repr(float(x)) if isinstance(x, float | np.floating) else str(x)
-
-
 def to_csv(srows: list[dict], crows: list[dict]) -> str:
     """The comparisons, one per line; then the statements (a second header, ``sid``...)."""
     buf = io.StringIO()
@@ -245,82 +216,3 @@ def statements_csv(srows: list[dict]) -> str:
     for r in srows:
         w.writerow([r[k] for k in STATEMENT_COLUMNS])
     return buf.getvalue()
-
-
-def _tex(s: str) -> str:
-    for a, b in (
-        ("\\", "\\textbackslash{}"),
-        ("&", "\\&"),
-        ("%", "\\%"),
-        ("_", "\\_"),
-        ("#", "\\#"),
-        ("≥", "$\\geq$"),
-        ("≤", "$\\leq$"),
-        ("R̄_ave", "$\\bar{R}_{ave}$"),
-        ("K\\_T", "$K_T$"),
-        ("…", "\\ldots{}"),
-        ("<0.001", "$<$0.001"),
-    ):
-        s = s.replace(a, b)
-    return s
-
-
-def to_latex(srows: list[dict], crows: list[dict], ctx: Context) -> str:
-    sp = _shape_protocol(ctx)
-    lines = [
-        "% The claims ledger, generated by `python -m analysis tables`.",
-        "% Needs \\usepackage{booktabs,longtable}.",
-        "\\begin{longtable}{p{0.04\\linewidth}p{0.13\\linewidth}p{0.42\\linewidth}"
-        "p{0.18\\linewidth}p{0.14\\linewidth}}",
-        "\\caption{The paper's claims about its results, with our verdicts (protocol "
-        "paper only) and the shape at protocol " + _tex(sp or "-") + ".}"
-        "\\label{tab:claims}\\\\",
-        "\\toprule",
-        "id & where & the paper says & verdict & shape \\\\",
-        "\\midrule",
-        "\\endhead",
-    ]
-    for r in srows:
-        lines.append(
-            " & ".join(
-                _tex(x)
-                for x in (
-                    r["sid"],
-                    r["where"],
-                    f"``{r['quote']}''",
-                    r["verdict"],
-                    r["shape"] or "-",
-                )
-            )
-            + " \\\\"
-        )
-    lines += [
-        "\\bottomrule",
-        "\\end{longtable}",
-        "",
-        "\\begin{longtable}{lllllll}",
-        "\\caption{The comparisons behind the claims (difference: first minus second, "
-        "Welch or paired t; Holm within each family).}\\label{tab:claims:comparisons}\\\\",
-        "\\toprule",
-        "id & env & claim & paper & ours [95\\% CI] & Holm $p$ & verdict \\\\",
-        "\\midrule",
-        "\\endhead",
-    ]
-    for r in crows:
-        lines.append(
-            " & ".join(
-                _tex(x)
-                for x in (
-                    r["id"],
-                    ENV_LABELS.get(r["env"], r["env"]),
-                    r["claim"],
-                    _paper_cell(r),
-                    _effect(r, ""),
-                    _p(r["p_holm"]),
-                    r["verdict"],
-                )
-            )
-            + " \\\\"
-        )
-    lines += ["\\bottomrule", "\\end{longtable}", ""]
-    return "\n".join(lines)

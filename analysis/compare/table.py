@@ -69,41 +69,48 @@ def _common_root(paths: list[Path]) -> Path | None:
         return None
 
 
+#: the final metrics table's columns: (key, header)
+_COLS = [
+    ("R_bar_ave", "R-bar_ave"),
+    ("R_ave", "final R_ave"),
+    ("forgetting", "forgetting"),
+    ("num_contexts", "K_T"),
+    ("ari", "ARI"),
+    ("generalization", "generalization"),
+]
+
+
+def _final(r: Run, key: str):
+    """The run's final value of ``key``: its summary's, else its last flushed test's."""
+    s = r.summary or {}
+    if key == "R_bar_ave":
+        return s.get(key, r.values["R_bar_ave"][-1] if r.gi.size else math.nan)
+    if key == "R_ave":
+        return r.values["R_ave"][-1] if r.gi.size else math.nan
+    if key == "forgetting":
+        f = r.values["forgetting"]
+        return s.get(key, f[~np.isnan(f)][-1] if (~np.isnan(f)).any() else math.nan)
+    if key == "num_contexts":
+        return s.get(key, r.extras["K"])
+    if key == "ari":
+        return s.get(key, r.extras["ari"])
+    return s.get(key, math.nan)
+
+
+def _where(root: Path | None, p: Path) -> str:
+    """A run's directory relative to ``root`` (the runs' common parent)."""
+    if root is None:
+        return str(p)
+    rel = Path(p).resolve().relative_to(root)
+    return str(rel) if str(rel) != "." else str(p)
+
+
 def final_table(groups: dict[str, list[Run]]) -> str:
     """Markdown: per method the mean [95% CI] over its seeds, then one row per run (its
     directory relative to the runs' common parent)."""
     every = [r.path for rs in groups.values() for r in rs]
     root = _common_root(every) if len(every) > 1 else None
-
-    def where(p: Path) -> str:
-        if root is None:
-            return str(p)
-        rel = Path(p).resolve().relative_to(root)
-        return str(rel) if str(rel) != "." else str(p)
-
-    def final(r: Run, key: str):
-        s = r.summary or {}
-        if key == "R_bar_ave":
-            return s.get(key, r.values["R_bar_ave"][-1] if r.gi.size else math.nan)
-        if key == "R_ave":
-            return r.values["R_ave"][-1] if r.gi.size else math.nan
-        if key == "forgetting":
-            f = r.values["forgetting"]
-            return s.get(key, f[~np.isnan(f)][-1] if (~np.isnan(f)).any() else math.nan)
-        if key == "num_contexts":
-            return s.get(key, r.extras["K"])
-        if key == "ari":
-            return s.get(key, r.extras["ari"])
-        return s.get(key, math.nan)
-
-    cols = [
-        ("R_bar_ave", "R-bar_ave"),
-        ("R_ave", "final R_ave"),
-        ("forgetting", "forgetting"),
-        ("num_contexts", "K_T"),
-        ("ari", "ARI"),
-        ("generalization", "generalization"),
-    ]
+    cols = _COLS
     head = "| method | runs (finished) | " + " | ".join(c[1] for c in cols) + " |"
     lines = [
         "### Final metrics: mean [95% CI] over seeds",
@@ -112,7 +119,9 @@ def final_table(groups: dict[str, list[Run]]) -> str:
         "|" + "---|" * (len(cols) + 2),
     ]
     for label, rs in groups.items():
-        vals = [_cell([float(final(r, k)) for r in rs if final(r, k) is not None]) for k, _ in cols]
+        vals = [
+            _cell([float(_final(r, k)) for r in rs if _final(r, k) is not None]) for k, _ in cols
+        ]
         lines.append(
             f"| {label} | {len(rs)} ({sum(r.finished for r in rs)}) | " + " | ".join(vals) + " |"
         )
@@ -129,7 +138,7 @@ def final_table(groups: dict[str, list[Run]]) -> str:
             mark = "" if r.finished else " †"
             lines.append(
                 f"| {label} | {r.seed}{mark} | {r.extras['tests']} | "
-                + " | ".join(_fmt(final(r, k)) for k, _ in cols)
-                + f" | {where(r.path)} |"
+                + " | ".join(_fmt(_final(r, k)) for k, _ in cols)
+                + f" | {_where(root, r.path)} |"
             )
     return "\n".join(lines) + "\n"

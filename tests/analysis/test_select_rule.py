@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-import analysis.select as sel
+import analysis.select_rule as sel  # the rule lives there: patch its own names
 from analysis.select import (
     choose_sigma_alpha,
     crp_log_prior,
