@@ -19,8 +19,11 @@ setup: $(STAMP)
 train: setup
 	$(PY) launch/train.py $(ARGS)
 
+# Two workers; --dist loadscope keeps a module's tests on one worker, so a module-scoped
+# fixture (a batch of smoke runs) runs once. TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= 2
 test: setup
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadscope $(ARGS)
 
 tables: setup
 	$(PY) -m analysis tables $(ARGS)
