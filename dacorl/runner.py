@@ -52,7 +52,7 @@ EXPECTED_TIME = {
     ("ant", "paper"): "3.3-5.1 h",
     ("hopper", "quick"): "about 35 min",
     ("halfcheetah", "quick"): "about 33 min",
-    ("ant", "quick"): "about 53 min",
+    ("ant", "quick"): "about 1-1.5 h",
     ("navigation", "paper"): "17-19 min",
     ("navigation", "quick"): "about 2.5 min",
 }

@@ -7,7 +7,7 @@ defaults:
 partition: null
 timeout_min: 1440        # per job; a paper-protocol MuJoCo run is many hours
 cpus_per_task: 1         # one thread per process is fastest for these networks
-mem_gb: 4
+mem_gb: 6               # an Ant quick run peaked at 4.5 GB (docs/scaling.md)
 array_parallelism: 256   # jobs of the array running at once
 max_num_timeout: 10      # requeue up to 10 times on timeout
 signal_delay_s: 120      # USR1 this long before the time limit: submitit requeues
