@@ -41,6 +41,8 @@ from dacorl.rollout import collect
 
 GYM_IDS = {"hopper": "Hopper-v5", "halfcheetah": "HalfCheetah-v5", "ant": "Ant-v5"}
 BATCH = 16
+#: the timed parts of an iteration (seconds per iteration in the rows, ms in the summary)
+TIMED = ("iteration", "collect", "physics", "policy", "update", "physics_full", "sync_vector_env")
 
 
 def _replay_physics(
@@ -135,20 +137,7 @@ def _bench(env_name: str, iterations: int) -> dict:
     def act(o):
         return policy.act_numpy(o, 0, rng)
 
-    rows: dict[str, list[float]] = {
-        k: []
-        for k in (
-            "iteration",
-            "collect",
-            "physics",
-            "policy",
-            "update",
-            "physics_full",
-            "sync_vector_env",
-            "steps",
-            "calls",
-        )
-    }
+    rows: dict[str, list[float]] = {k: [] for k in (*TIMED, "steps", "calls")}
     collect(env, act, family.horizon)  # warm-up (allocations, first-call costs)
     algo.update(collect(env, act, family.horizon), 0)
     starts.clear()
@@ -217,18 +206,7 @@ def _iteration(
 def _summary(env_name: str, iterations: int, horizon: int, rows: dict[str, list[float]]) -> dict:
     """The medians of the per-iteration ``rows`` (seconds) in ms, per-step us and the ratio."""
     med = {k: float(np.median(v)) for k, v in rows.items()}
-    ms = {
-        k: med[k] * 1e3
-        for k in (
-            "iteration",
-            "collect",
-            "physics",
-            "policy",
-            "update",
-            "physics_full",
-            "sync_vector_env",
-        )
-    }
+    ms = {k: med[k] * 1e3 for k in TIMED}
     steps = med["steps"]
     # per-iteration ratios first, then their median: robust to a noisy neighbour on the machine
     ratios = [

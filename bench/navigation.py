@@ -97,27 +97,15 @@ def _method(
     name: str, family: NavigationFamily, heads: int, rng: np.random.Generator
 ) -> ComposedMethod:
     cfg = _cfg(name)
+    mode = "single" if name == "naive" else "expandable"
+    layout = SharedHeads(
+        family.obs_dim, family.act_dim, cfg.algo, mode=mode, head_init="nearest_head", rng=rng
+    )
     if name == "naive":
-        layout = SharedHeads(
-            family.obs_dim,
-            family.act_dim,
-            cfg.algo,
-            mode="single",
-            head_init="nearest_head",
-            rng=rng,
-        )
         m = ComposedMethod("naive", FeatureContexts(SingleContext()), layout, [], rng=rng)
         m.start_period(0, None, 0)
         return m
     det = CRPContextDetector(alpha=1e9, sigma=1e-3)  # every task its own context
-    layout = SharedHeads(
-        family.obs_dim,
-        family.act_dim,
-        cfg.algo,
-        mode="expandable",
-        head_init="nearest_head",
-        rng=rng,
-    )
     guard = Distillation(
         cfg.method.kd_lambda,
         states=cfg.method.distill_states,
