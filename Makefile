@@ -31,24 +31,34 @@ tables: setup
 figures: setup
 	$(PY) -m analysis figures $(ARGS)
 
-# Publish: the compact results of the finished runs under outputs/ into analysis/results/, and
-# the tables and figures made from them (what a fresh clone's `make tables` regenerates).
-results: setup
-	$(PY) -m analysis export --runs outputs --out analysis/results
-	$(PY) -m analysis tables --runs analysis/results --out analysis/results/tables
-	$(PY) -m analysis figures --runs analysis/results --out analysis/results/figures
+# Publish into analysis/results/, which holds every published run of every protocol: the
+# compact results of the finished runs, then their tables and figures (per group of tables the
+# most faithful protocol present: paper over quick) and, in tables_quick/ and figures_quick/,
+# the same built from the quick runs only. What a fresh clone's `make tables` and
+# `make figures` regenerate. The report's quotes are refreshed in the same step: exporting
+# without it leaves a stale quote that `make test` rejects.
+RESULTS := analysis/results
+define publish
+	$(PY) -m analysis tables --runs $(RESULTS) --out $(RESULTS)/tables
+	$(PY) -m analysis tables --runs $(RESULTS) --protocol quick --out $(RESULTS)/tables_quick
+	$(PY) -m analysis figures --runs $(RESULTS) --out $(RESULTS)/figures
+	$(PY) -m analysis figures --runs $(RESULTS) --protocol quick --out $(RESULTS)/figures_quick
 	$(PY) -m analysis report
+endef
+
+# the finished runs under outputs/
+results: setup
+	$(PY) -m analysis export --runs outputs --out $(RESULTS)
+	$(publish)
 
 .PHONY: tables figures results
 
-# The paper-protocol campaign's finished runs (launch/campaign.sh, docs/campaign.md) into
-# analysis/results_paper, its tables, and the report's quotes of them, in one step: exporting
-# without refreshing REPORT.md leaves a stale quote that `make test` rejects.
+# The paper-protocol campaign's finished runs (launch/campaign.sh, docs/campaign.md): CAMPAIGN
+# holds the campaign's sweep directories only (table1_navigation, fig7_head_init, ...).
 CAMPAIGN ?= ../campaign/out
 results-paper: setup
-	$(PY) -m analysis export --runs $(CAMPAIGN)/table1_navigation --out analysis/results_paper
-	$(PY) -m analysis tables --runs analysis/results_paper --out analysis/results_paper/tables
-	$(PY) -m analysis report
+	$(PY) -m analysis export --runs $(CAMPAIGN) --out $(RESULTS)
+	$(publish)
 
 .PHONY: results-paper
 

@@ -44,8 +44,9 @@ log = logging.getLogger("dacorl")
 __all__ = ["EXIT_INTERRUPTED", "Interrupted", "RunDirInUse", "StorageError", "run"]
 
 PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
-# Measured single-core run times (docs/scaling.md "Cost of the full reproduction"), said
-# before a long run starts so nobody is surprised by a many-hour Ant run.
+# Measured single-core run times (docs/scaling.md "Cost of the full reproduction"; navigation
+# at the paper's protocol: the campaign's runs, two at a time, docs/campaign.md), said before a
+# long run starts so nobody is surprised by a many-hour Ant run. (env, protocol[, method]).
 EXPECTED_TIME = {
     ("hopper", "paper"): "0.8-2.2 h",
     ("halfcheetah", "paper"): "about 1.5 h",
@@ -53,7 +54,9 @@ EXPECTED_TIME = {
     ("hopper", "quick"): "about 35 min",
     ("halfcheetah", "quick"): "about 33 min",
     ("ant", "quick"): "about 1-1.5 h",
-    ("navigation", "paper"): "17-19 min",
+    ("navigation", "paper"): "17-26 min",
+    # its distillation into every head at each period's end (docs/campaign.md, measured)
+    ("navigation", "paper", "cdkd"): "37-58 min",
     ("navigation", "quick"): "about 2.5 min",
 }
 EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "try again": the run is resumable
@@ -157,9 +160,9 @@ def log_start(cfg, setup: RunSetup, st: RunState, resumed: bool) -> None:
         fam.act_dim,
     )
     key = "navigation" if cfg.env.family == "navigation" else cfg.env.name
-    expected = EXPECTED_TIME.get((key, p.name))
+    expected = EXPECTED_TIME.get((key, p.name, cfg.method.name), EXPECTED_TIME.get((key, p.name)))
     if expected and T == 50:
-        log.info("expected time of this run on one core here (DaCoRL): %s", expected)
+        log.info("expected time of this run on one core here: %s", expected)
 
 
 class StorageError(Interrupted):

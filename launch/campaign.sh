@@ -6,26 +6,11 @@
 #   COMMIT=<sha> bash launch/campaign.sh 1  # step 1 only, at that commit
 #   METHODS=naive bash launch/campaign.sh 1 2
 # Steps: 1 Table I seeds 0-2 (every method and type), 2 Table I seeds 3-4, 3 Fig. 7 (random and
-# random_head, seeds 0-4). Then: python -m analysis export --runs $OUT and make results.
+# random_head, seeds 0-4). Then: make results-paper (export, tables, figures, REPORT quotes).
 set -euo pipefail
-REPO=$(cd "$(dirname "$0")/.." && pwd)
-COMMIT=${COMMIT:-$(git -C "$REPO" rev-parse main)}
-ROOT=${CAMPAIGN_ROOT:-$(dirname "$REPO")/campaign}
-WT=$ROOT/wt-${COMMIT:0:7}
-OUT=${OUT:-$ROOT/out}
-PY=${PYTHON:-$REPO/.venv/bin/python}
 METHODS=${METHODS:-naive,crlunsup_ewc,cdkd,llirl,dacorl,oracle}
 JOBS=${JOBS:-2}
-git -C "$REPO" merge-base --is-ancestor "$COMMIT" main \
-    || { echo "campaign.sh: $COMMIT is not on main" >&2; exit 2; }
-if [ ! -d "$WT" ]; then
-    git -C "$REPO" worktree add --detach "$WT" "$COMMIT" >/dev/null
-fi
-if [ -n "$(git -C "$WT" status --porcelain --untracked-files=no)" ]; then
-    echo "campaign.sh: worktree $WT is not clean" >&2; exit 2
-fi
-cd "$WT"
-export PYTHONPATH=$WT  # this worktree's code, not the editable install's checkout
+source "$(dirname "$0")/campaign_worktree.sh"
 COMMON=(protocol=paper hydra/launcher=local hydra.launcher.n_jobs=$JOBS resume=true
         progress=false)
 STEPS=" $* "

@@ -232,24 +232,28 @@ def test_export_merges_into_published_results_and_keeps_per_test_returns(cache_d
         assert np.allclose(vals, r.test_returns, rtol=1e-5)
 
 
-def test_the_paper_protocol_campaign_tables_regenerate_byte_for_byte(cache_dir, tmp_path):
-    """analysis/results_paper (the paper-protocol campaign from committed code, issue 14):
-    its committed tables are exactly what its compact results give."""
-    campaign = REPO / "analysis" / "results_paper"
-    assert is_results_dir(campaign)
-    runs = load_results(campaign).runs
-    assert set(runs["protocol"]) == {"paper"} and set(runs["dirty"]) == {"false"}
-    out = tmp_path / "tables"
-    assert (
-        analysis_main(
-            ["tables", "--runs", str(campaign), "--out", str(out), "--cache", str(cache_dir)]
-        )
-        == 0
-    )
-    names = _files(campaign / "tables")
+def test_the_published_paper_runs_are_clean_and_the_quick_tables_regenerate(
+    cache_dir, tmp_path, monkeypatch
+):
+    """analysis/results holds every published run. Its paper-protocol runs (the campaign of
+    issue 14) all come from clean trees, and `make tables ARGS="--protocol quick"` writes
+    exactly the committed tables_quick/ (tables/ is the fresh-clone test's)."""
+    runs = load_results(PUBLISHED).runs
+    paper = runs[runs["protocol"] == "paper"]
+    assert len(paper) and set(paper["dirty"]) == {"false"}
+    assert set(paper["tasks_seed"]) == {0}  # the tables' sequence, never the selection one
+    monkeypatch.chdir(tmp_path)  # no outputs/ here, as on a fresh clone
+    out = tmp_path / "quick"
+    args = ["tables", "--protocol", "quick", "--out", str(out), "--cache", str(cache_dir)]
+    assert analysis_main(args) == 0
+    stored = PUBLISHED / "tables_quick"
+    names = _files(stored)
     assert _files(out) == names and "table1.md" in names
-    _, mismatch, errors = filecmp.cmpfiles(out, campaign / "tables", names, shallow=False)
+    _, mismatch, errors = filecmp.cmpfiles(out, stored, names, shallow=False)
     assert not mismatch and not errors, mismatch
+    # and the main tables are the paper protocol's wherever a group has paper runs
+    assert "protocol `paper`" in (PUBLISHED / "tables" / "table1.md").read_text()
+    assert "protocol `quick`" in (stored / "table1.md").read_text()
 
 
 def test_a_record_cut_after_its_summary_is_a_finished_run(tmp_path):
@@ -339,13 +343,20 @@ def test_every_number_of_the_report_is_a_quote():
     # it quotes the ledger, the aggregates and where the runs came from
     names = {m.group("name") for m in _BLOCK.finditer(REPORT.read_text())}
     assert {
+        "tables/table1.md",
+        "tables/table6.md",
         "tables/claims_summary.md",
         "tables/aggregate.md",
         "tables/provenance.md",
-        "tables/table3.md",
         "tables/table8.md",
         "figures/captions.md",
+        "tables_quick/table1.md",
+        "tables_quick/table3.md",
+        "figures_quick/captions.md",
     } <= names
+    # it leads with the paper-protocol Table I and forgetting table, then the ledger
+    order = [m.group("name") for m in _BLOCK.finditer(REPORT.read_text())]
+    assert order[:3] == ["tables/table1.md", "tables/table6.md", "tables/claims_summary.md"]
     for name in names:
         assert (PUBLISHED / name).is_file(), name
 
@@ -357,6 +368,11 @@ def test_the_published_ledger_gives_verdicts_only_from_paper_runs():
         rows = list(csv.DictReader(f))
     assert len(rows) > 200
     decided = [r for r in rows if r["verdict"] in ("holds", "contradicted")]
-    # the published runs are quick: only context detection alone (no training) decides
-    assert decided and {r["family"] for r in decided} == {"table7"}
-    assert all(r["shape_protocol"] == "quick" for r in rows)
+    assert decided
+    for r in decided:  # context detection alone (Table VII, no training), else paper runs:
+        if r["family"] == "table7":
+            continue
+        assert r["protocol"] == "paper", r["id"]
+        if r["family"] != "table8":  # Table VIII's episode counts are exact, not estimates
+            assert int(r["n_a"]) >= 2 and int(r["n_b"]) >= 2, r["id"]
+    assert {r["shape_protocol"] for r in rows} <= {"quick", ""}

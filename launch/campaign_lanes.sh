@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The paper-protocol campaign (issue 14) as lanes: each lane takes the next job of one ordered
+# list that is neither finished (summary.json) nor claimed by another lane, runs it
+# resumably, and repeats; a lane that finishes early takes the next job rather than idling
+# while the other lane has a queue. Start one lane per core:
+#   COMMIT=<sha> bash launch/campaign_lanes.sh &   COMMIT=<sha> bash launch/campaign_lanes.sh &
+# WAIT=<pid> first waits for that process (a run started by hand) to end. Touch $ROOT/STOP to
+# end the lanes after their current runs; SIGTERM a run to checkpoint it (exit 75), which also
+# ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
+set -uo pipefail
+[ -n "${WAIT:-}" ] && while kill -0 "$WAIT" 2>/dev/null; do sleep 20; done
+source "$(dirname "$0")/campaign_worktree.sh"
+CLAIMS=$ROOT/claims
+mkdir -p "$CLAIMS"
+
+# The order of work: Table I seeds 0-2 (Type I, then Types II and III), seeds 3-4, then Fig. 7.
+jobs() {
+    local m e s h methods="naive crlunsup_ewc cdkd llirl dacorl oracle"
+    for s in 0 1 2; do for m in $methods; do echo "table1 navigation_type1 $m $s"; done; done
+    for s in 0 1 2; do for e in navigation_type2 navigation_type3; do
+        for m in $methods; do echo "table1 $e $m $s"; done; done; done
+    for s in 3 4; do for e in navigation_type1 navigation_type2 navigation_type3; do
+        for m in $methods; do echo "table1 $e $m $s"; done; done; done
+    for s in 0 1 2 3 4; do for e in navigation_type1 navigation_type2 navigation_type3; do
+        for h in random random_head; do echo "fig7 $e $h $s"; done; done; done
+}
+
+while read -r kind env x seed; do
+    if [ "$kind" = table1 ]; then
+        exp=table1_navigation; key=method; dir=$OUT/$exp/paper/$env/$x/seed$seed
+    else
+        exp=fig7_head_init; key=head_init; dir=$OUT/$exp/paper/$env/$x/seed$seed
+    fi
+    [ -f "$dir/summary.json" ] && continue
+    claim=$CLAIMS/$kind-$env-$x-$seed
+    mkdir "$claim" 2>/dev/null || continue  # another lane has it
+    echo "$(date +%T) start $kind $env $x $seed"
+    "$PY" launch/train.py -m +experiment=$exp protocol=paper env=$env $key=$x seed=$seed \
+        hydra/launcher=local hydra.launcher.n_jobs=1 resume=true progress=false \
+        hydra.sweep.dir=$OUT/$exp
+    rc=$?
+    echo "$(date +%T) end $kind $env $x $seed rc=$rc"
+    [ $rc -ne 0 ] && rmdir "$claim"  # not finished: claimable again
+    [ $rc -eq 75 ] && exit 0         # interrupted (SIGTERM): this lane stops with its run
+    [ -f "$ROOT/STOP" ] && exit 0
+done < <(jobs)
+exit 0  # every job of the list is finished or another lane has it
