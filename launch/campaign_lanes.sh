@@ -13,12 +13,15 @@ source "$(dirname "$0")/campaign_worktree.sh"
 CLAIMS=$ROOT/claims
 mkdir -p "$CLAIMS"
 
-# The order of work: Table I seeds 0-2 (Type I, then Types II and III), seeds 3-4, then Fig. 7.
+# The order of work: Table I seeds 0-2 (Type I, then Types II and III); the first
+# paper-protocol MuJoCo point (issue 20: HalfCheetah, seed 0, four methods); Table I seeds 3-4;
+# then Fig. 7.
 jobs() {
     local m e s h methods="naive crlunsup_ewc cdkd llirl dacorl oracle"
     for s in 0 1 2; do for m in $methods; do echo "table1 navigation_type1 $m $s"; done; done
     for s in 0 1 2; do for e in navigation_type2 navigation_type3; do
         for m in $methods; do echo "table1 $e $m $s"; done; done; done
+    for m in dacorl oracle naive llirl; do echo "table2 halfcheetah $m 0"; done
     for s in 3 4; do for e in navigation_type1 navigation_type2 navigation_type3; do
         for m in $methods; do echo "table1 $e $m $s"; done; done; done
     for s in 0 1 2 3 4; do for e in navigation_type1 navigation_type2 navigation_type3; do
@@ -26,11 +29,12 @@ jobs() {
 }
 
 while read -r kind env x seed; do
-    if [ "$kind" = table1 ]; then
-        exp=table1_navigation; key=method; dir=$OUT/$exp/paper/$env/$x/seed$seed
-    else
-        exp=fig7_head_init; key=head_init; dir=$OUT/$exp/paper/$env/$x/seed$seed
-    fi
+    case $kind in
+        table1) exp=table1_navigation; key=method ;;
+        table2) exp=table2_mujoco; key=method ;;
+        *) exp=fig7_head_init; key=head_init ;;
+    esac
+    dir=$OUT/$exp/paper/$env/$x/seed$seed
     [ -f "$dir/summary.json" ] && continue
     claim=$CLAIMS/$kind-$env-$x-$seed
     mkdir "$claim" 2>/dev/null || continue  # another lane has it

@@ -65,11 +65,11 @@ def test_two_lanes_make_every_run_once_in_order_from_the_worktree(campaign):
     assert [p.wait(timeout=120) for p in lanes] == [0, 0]
     calls = _calls(tmp)
     runs = [c[:3] for c in calls]
-    assert len(runs) == len(set(runs)) == 119  # 90 + 30 runs, less the finished one
+    assert len(runs) == len(set(runs)) == 123  # 90 + 4 + 30 runs, less the finished one
     assert ("navigation_type1", "naive", "0") not in runs
     assert {c[3] for c in calls} == {str(tmp / "campaign" / f"wt-{head[:7]}")}
-    # seeds 0-2 (Type I first) come before seeds 3-4, then Fig. 7 (the lanes interleave, so
-    # the log's order may differ from the list's by a run or so)
+    # seeds 0-2 (Type I first) come before HalfCheetah, then seeds 3-4, then Fig. 7 (the lanes
+    # interleave, so the log's order may differ from the list's by a run or so)
     fig7 = [i for i, r in enumerate(runs) if r[1] in ("random", "random_head")]
     late = [i for i, r in enumerate(runs) if int(r[2]) >= 3 and i not in fig7]
     type1 = [
@@ -77,7 +77,9 @@ def test_two_lanes_make_every_run_once_in_order_from_the_worktree(campaign):
         for i, r in enumerate(runs)
         if r[0] == "navigation_type1" and int(r[2]) <= 2 and i not in fig7
     ]
-    assert max(type1) < 20 and min(late) > 50 and min(fig7) > 85 and len(fig7) == 30
+    cheetah = [i for i, r in enumerate(runs) if r[0] == "halfcheetah"]
+    assert max(type1) < 20 and min(late) > 54 and min(fig7) > 85 and len(fig7) == 30
+    assert len(cheetah) == 4 and 50 < min(cheetah) and max(cheetah) < min(late) + 3
 
 
 def test_an_interrupted_run_ends_its_lane_and_stays_claimable(campaign):
@@ -94,7 +96,7 @@ def test_an_interrupted_run_ends_its_lane_and_stays_claimable(campaign):
     assert not (tmp / "campaign/claims/table1-navigation_type1-naive-0").exists()
     (tmp / "campaign" / "STOP").unlink()
     subprocess.run(["bash", str(LANES)], env=env, timeout=120)
-    assert len(_calls(tmp)) == 1 + 120  # the failed run is made again, then every other
+    assert len(_calls(tmp)) == 1 + 124  # the failed run is made again, then every other
 
 
 def test_a_commit_off_main_is_refused_before_any_run(campaign):
