@@ -53,7 +53,7 @@ EXPECTED_TIME = {
     ("ant", "paper"): "3.3-5.1 h",
     ("hopper", "quick"): "about 35 min",
     ("halfcheetah", "quick"): "about 33 min",
-    ("ant", "quick"): "about 1-1.5 h",
+    ("ant", "quick"): "1.6-2.5 h",  # 96 CPU-min measured; 2 h 26 min on a shared core
     ("navigation", "paper"): "17-26 min",
     # its distillation into every head at each period's end (docs/campaign.md, measured)
     ("navigation", "paper", "cdkd"): "37-58 min",
