@@ -70,6 +70,10 @@ PROTOCOL_NOTES: dict[str, str] = {
     "smoke": "a few iterations: a pipeline check, not a result",
 }
 
+#: runs per cell in the paper ("the average performance over five independent runs", l.488);
+#: a cell of ours with another n says its n
+PAPER_RUNS = 5
+
 #: Table III / VII / Fig. 9 rows
 K_VALUES: tuple[int, ...] = tuple(range(1, 9))
 #: Fig. 8 panels, as in the paper

@@ -6,6 +6,7 @@ import math
 
 from analysis.grids import decades
 from analysis.stats import Cell
+from analysis.style import PAPER_RUNS
 from analysis.table_model import EMPTY, NA, Table
 
 
@@ -63,11 +64,11 @@ def _text(t: Table, cell, tex: bool, bold: bool = False) -> str:
         # one seed has no spread to print: say n = 1 rather than a std of 0
         body = f"{_num(cell.mean)}\\pm{_num(cell.std)}" if cell.n > 1 else _num(cell.mean)
         s = f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
-        s += " ($n{=}1$)" if cell.n == 1 else ""
+        s += f" ($n{{=}}{cell.n}$)" if cell.n != PAPER_RUNS else ""
     else:
         s = f"{_num(cell.mean)} ± {_num(cell.std)}" if cell.n > 1 else _num(cell.mean)
         s = f"**{s}**" if bold else s
-        s += " (n=1)" if cell.n == 1 else ""
+        s += f" (n={cell.n})" if cell.n != PAPER_RUNS else ""
     if cell.partial:
         s += "$^\\dagger$" if tex else " †"
     return s

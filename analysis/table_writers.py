@@ -10,7 +10,7 @@ import io
 
 from analysis.select import Context
 from analysis.stats import Cell
-from analysis.style import PROTOCOL_NOTES
+from analysis.style import PAPER_RUNS, PROTOCOL_NOTES
 from analysis.table7_writers import _interval_csv, _interval_latex, _interval_markdown
 from analysis.table_model import ROMAN, Table
 from analysis.table_text import _bold_set, _f, _paper_text, _plain, _text
@@ -48,7 +48,8 @@ def to_markdown(t: Table, ctx: Context) -> str:
 def _ours_line(t: Table, bold: set) -> str:
     """What our cells hold: the statistic, the protocol, what bold means, where the rest is."""
     what = {
-        "stat": "mean ± std over seeds (sample std, ddof 1; one run: its value and n=1)",
+        "stat": f"mean ± std over seeds (sample std, ddof 1; one run: its value); n={PAPER_RUNS} "
+        "seeds per cell as in the paper, unless the cell gives its n",
         "interval": "alpha interval [lowest, highest]",
         "count": "episodes per run (mean over runs)",
     }[t.kind]

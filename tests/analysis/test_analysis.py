@@ -269,7 +269,8 @@ def test_cells_carry_seeds_ci_paper_values_and_flags(tables_out):
             (r for (m, e), r in t1.items() if e == env and m != "oracle"),
             key=lambda r: float(r["mean"]),
         )
-        assert f"**{best['ours']}**" in md.replace(" †", "")
+        value, _, n = best["ours"].partition(" (n=")  # the bold is the value, not its n
+        assert f"**{value}**" + (f" (n={n}" if n else "") in md.replace(" †", "")
     assert "\\toprule" in (tables_out / "table1.tex").read_text()
 
 
@@ -379,7 +380,12 @@ def test_a_one_seed_cell_prints_n_not_a_zero_std():
     t = Table(2, "c", "l", "Task", [], [], {}, {}, "quick")
     assert _text(t, Cell((4.0,), (0,)), tex=False) == "4.00 (n=1)"
     assert _text(t, Cell((4.0,), (0,)), tex=True, bold=True) == "$\\mathbf{4.00}$ ($n{=}1$)"
-    assert _text(t, Cell((3.0, 5.0), (0, 1)), tex=False) == "4.00 ± 1.41"  # sample std
+    # sample std; a cell with fewer (or more) runs than the paper's five says its n
+    assert _text(t, Cell((3.0, 5.0), (0, 1)), tex=False) == "4.00 ± 1.41 (n=2)"
+    five = Cell((1.0, 2.0, 3.0, 4.0, 5.0), (0, 1, 2, 3, 4))
+    assert _text(t, five, tex=False) == "3.00 ± 1.58"
+    assert _text(t, five, tex=True) == "$3.00\\pm1.58$"
+    assert _text(t, Cell((3.0, 5.0, 4.0), (0, 1, 2)), tex=True) == "$4.00\\pm1.00$ ($n{=}3$)"
 
 
 def test_figures_are_written(tmp_path, cache_dir):
