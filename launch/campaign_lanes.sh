@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper-protocol campaign (issue 14) as lanes: each lane takes the next job of one ordered
-# list that is neither finished (summary.json) nor claimed by another lane, runs it
-# resumably, and repeats; a lane that finishes early takes the next job rather than idling
+# list that is neither finished (summary.json) nor claimed by another lane (a flock), runs
+# it resumably, and repeats; a lane that finishes early takes the next job rather than idling
 # while the other lane has a queue. Start one lane per core:
 #   COMMIT=<sha> bash launch/campaign_lanes.sh &   COMMIT=<sha> bash launch/campaign_lanes.sh &
 # WAIT=<pid> first waits for that process (a run started by hand) to end. Touch $ROOT/STOP to
@@ -36,16 +36,20 @@ while read -r kind env x seed; do
     esac
     dir=$OUT/$exp/paper/$env/$x/seed$seed
     [ -f "$dir/summary.json" ] && continue
-    claim=$CLAIMS/$kind-$env-$x-$seed
-    mkdir "$claim" 2>/dev/null || continue  # another lane has it
+    # The claim is a flock on a file, held while the run runs: the kernel drops it when its
+    # holder dies, so a lane killed mid-run leaves no stale claim (its run, if it survives
+    # the lane, inherits the descriptor and keeps the claim until it ends).
+    exec 7>"$CLAIMS/$kind-$env-$x-$seed.lock"
+    if ! flock -n 7; then exec 7>&-; continue; fi  # another lane has it
+    if [ -f "$dir/summary.json" ]; then exec 7>&-; continue; fi  # finished meanwhile
     echo "$(date +%T) start $kind $env $x $seed"
     "$PY" launch/train.py -m +experiment=$exp protocol=paper env=$env $key=$x seed=$seed \
         hydra/launcher=local hydra.launcher.n_jobs=1 resume=true progress=false \
         hydra.sweep.dir=$OUT/$exp
     rc=$?
+    exec 7>&-  # released: a run that did not finish is claimable again
     echo "$(date +%T) end $kind $env $x $seed rc=$rc"
-    [ $rc -ne 0 ] && rmdir "$claim"  # not finished: claimable again
-    [ $rc -eq 75 ] && exit 0         # interrupted (SIGTERM): this lane stops with its run
+    [ $rc -eq 75 ] && exit 0  # interrupted (SIGTERM): this lane stops with its run
     [ -f "$ROOT/STOP" ] && exit 0
 done < <(jobs)
 exit 0  # every job of the list is finished or another lane has it

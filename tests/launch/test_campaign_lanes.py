@@ -82,21 +82,47 @@ def test_two_lanes_make_every_run_once_in_order_from_the_worktree(campaign):
     assert len(cheetah) == 4 and 50 < min(cheetah) and max(cheetah) < min(late) + 3
 
 
+def _claimable(tmp: Path, job: str) -> bool:
+    lock = tmp / "campaign" / "claims" / f"{job}.lock"
+    return subprocess.run(["flock", "-n", str(lock), "true"]).returncode == 0
+
+
 def test_an_interrupted_run_ends_its_lane_and_stays_claimable(campaign):
     env, tmp, _ = campaign
     lane = subprocess.run(["bash", str(LANES)], env=dict(env, FAKE_RC_naive="75"), timeout=60)
     assert lane.returncode == 0
     assert [c[:3] for c in _calls(tmp)] == [("navigation_type1", "naive", "0")]
-    assert not (tmp / "campaign/claims/table1-navigation_type1-naive-0").exists()
+    assert _claimable(tmp, "table1-navigation_type1-naive-0")
     # a failing run is released too, and the lane goes on to the next
     (tmp / "calls.log").unlink()
     (tmp / "campaign" / "STOP").touch()  # one run, then stop
     subprocess.run(["bash", str(LANES)], env=dict(env, FAKE_RC_naive="1"), timeout=60)
     assert [c[:3] for c in _calls(tmp)] == [("navigation_type1", "naive", "0")]
-    assert not (tmp / "campaign/claims/table1-navigation_type1-naive-0").exists()
+    assert _claimable(tmp, "table1-navigation_type1-naive-0")
     (tmp / "campaign" / "STOP").unlink()
     subprocess.run(["bash", str(LANES)], env=env, timeout=120)
     assert len(_calls(tmp)) == 1 + 124  # the failed run is made again, then every other
+
+
+def test_a_claim_held_by_a_live_process_is_skipped_and_a_dead_one_leaves_none(campaign):
+    """A claim is a flock: a run still going (here a process holding it) keeps its job; a lane
+    killed mid-run (SIGKILL, a machine gone) leaves nothing that blocks the job later."""
+    env, tmp, _ = campaign
+    claims = tmp / "campaign" / "claims"
+    claims.mkdir(parents=True)
+    held = claims / "table1-navigation_type1-naive-0.lock"
+    holder = subprocess.Popen(["flock", str(held), "sleep", "60"])
+    dead = claims / "table1-navigation_type1-crlunsup_ewc-0.lock"
+    subprocess.run(["flock", str(dead), "true"], check=True)  # held once, by one now gone
+    try:
+        for _ in range(50):  # until the holder has the lock
+            if not _claimable(tmp, "table1-navigation_type1-naive-0"):
+                break
+        (tmp / "campaign" / "STOP").touch()  # one run, then stop
+        subprocess.run(["bash", str(LANES)], env=env, timeout=60)
+    finally:
+        holder.kill()
+    assert [c[:3] for c in _calls(tmp)] == [("navigation_type1", "crlunsup_ewc", "0")]
 
 
 def test_a_commit_off_main_is_refused_before_any_run(campaign):
