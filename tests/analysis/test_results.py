@@ -111,6 +111,19 @@ def test_a_fresh_clone_regenerates_the_published_tables(cache_dir, tmp_path, mon
     assert not mismatch and not errors, mismatch
 
 
+def test_a_fresh_clone_regenerates_the_published_figures(cache_dir, tmp_path, monkeypatch):
+    """`make figures` where outputs/ holds no runs writes exactly the committed
+    analysis/results/figures: every png, pdf and the captions, byte for byte."""
+    published = PUBLISHED / "figures"
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "outputs" / "paper" / "figures"
+    assert analysis_main(["figures", "--out", str(out), "--cache", str(cache_dir)]) == 0
+    names = _files(published)
+    assert _files(out) == names and {"fig3.png", "fig3.pdf", "captions.md"} <= set(names)
+    _, mismatch, errors = filecmp.cmpfiles(out, published, names, shallow=False)
+    assert not mismatch and not errors, mismatch
+
+
 def test_the_report_quotes_a_table_beside_the_paper(tmp_path):
     from analysis.report import render
 
