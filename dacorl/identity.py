@@ -1,8 +1,10 @@
 """A run's identity: the resolved config that defines what it computes, kept in its directory.
 
-``run_identity.json`` is written when a run starts afresh. ``resume=true`` (or a SLURM
-requeue) with a config that differs from it is refused before any work, naming the keys, so an
-interrupted run is never continued as another experiment and labelled as either.
+``run_identity.json`` is written when a run starts afresh: its config and the commit it
+started from. ``resume=true`` (or a SLURM requeue) with a config that differs from it is
+refused before any work, naming the keys, so an interrupted run is never continued as another
+experiment and labelled as either; so is a resume from another commit, so a run is one code
+version from its first period to its last (its summary names the commit that finished it).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from omegaconf import OmegaConf
 
 from dacorl.config import ConfigError
 from dacorl.files import write_atomic
+from dacorl.provenance import git_info
 
 IDENTITY = "run_identity.json"
 #: keys that change how a run is watched or started, not what it computes
@@ -54,8 +57,26 @@ def differences(recorded: dict, current: dict) -> list[str]:
 def write_identity(out_dir: Path, cfg) -> None:
     write_atomic(
         Path(out_dir) / IDENTITY,
-        json.dumps({"config": experiment_config(cfg)}, indent=1, sort_keys=True),
+        json.dumps({"config": experiment_config(cfg), "git": git_info()}, indent=1, sort_keys=True),
     )
+
+
+def check_commit(out_dir: Path) -> None:
+    """Raise ConfigError if the unfinished run in ``out_dir`` began at a commit other than this
+    checkout's (a record without one, or an unknown commit on either side: nothing to
+    compare). A finished run is never continued, so it is not checked."""
+    try:
+        record = json.loads((Path(out_dir) / IDENTITY).read_text())
+    except (OSError, ValueError):
+        return  # none, or unreadable: check_identity has said so already
+    began = str((record.get("git") or {}).get("commit", "unknown"))
+    now = git_info()["commit"]
+    if "unknown" not in (began, now) and began != now:
+        raise ConfigError(
+            f"resume=true at commit {now[:7]}, but the run in {out_dir} began at commit "
+            f"{began[:7]}: resume it from a checkout of {began[:7]} (a git worktree), so the "
+            "whole run is one code version, or choose another hydra.run.dir"
+        )
 
 
 def check_identity(out_dir: Path, cfg) -> None:

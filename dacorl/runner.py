@@ -29,7 +29,7 @@ from dacorl.callbacks import (
 from dacorl.checkpoint import LATEST, PREVIOUS, CheckpointError, load_checkpoint
 from dacorl.config import validate
 from dacorl.files import write_atomic
-from dacorl.identity import check_identity, write_identity
+from dacorl.identity import check_commit, check_identity, write_identity
 from dacorl.loop import ContinualLoop, Interrupted, LoopSettings
 from dacorl.provenance import git_info, versions
 from dacorl.run_state import RunState
@@ -91,6 +91,8 @@ def check_run_dir(out_dir: Path, cfg, resume: bool) -> dict | None:
             f"{out_dir} already holds a finished run; choose another "
             "hydra.run.dir (or pass resume=true to skip it)"
         )
+    if resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
+        check_commit(out_dir)  # an interrupted run continues at the code it began with
     if not resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
         raise RunDirInUse(
             f"{out_dir} holds an interrupted run; resume=true continues it "
