@@ -4,9 +4,10 @@
 # it resumably, and repeats; a lane that finishes early takes the next job rather than idling
 # while the other lane has a queue. Start one lane per core:
 #   COMMIT=<sha> bash launch/campaign_lanes.sh &   COMMIT=<sha> bash launch/campaign_lanes.sh &
-# WAIT=<pid> first waits for that process (a run started by hand) to end. Touch $ROOT/STOP to
-# end the lanes after their current runs; SIGTERM a run to checkpoint it (exit 75), which also
-# ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
+# KINDS=table1,table2,fig7 (default: all) restricts a lane to some of the list, so that one
+# part may run at another commit. WAIT=<pid> first waits for that process to end. Touch
+# $ROOT/STOP to end the lanes after their current runs; SIGTERM a run to checkpoint it (exit
+# 75), which also ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
 set -uo pipefail
 [ -n "${WAIT:-}" ] && while kill -0 "$WAIT" 2>/dev/null; do sleep 20; done
 source "$(dirname "$0")/campaign_worktree.sh"
@@ -28,7 +29,9 @@ jobs() {
         for h in random random_head; do echo "fig7 $e $h $s"; done; done; done
 }
 
+KINDS=${KINDS:-table1,table2,fig7}  # the kinds of job this lane takes
 while read -r kind env x seed; do
+    [[ ",$KINDS," == *",$kind,"* ]] || continue
     case $kind in
         table1) exp=table1_navigation; key=method ;;
         table2) exp=table2_mujoco; key=method ;;

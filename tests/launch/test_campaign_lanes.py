@@ -125,6 +125,13 @@ def test_a_claim_held_by_a_live_process_is_skipped_and_a_dead_one_leaves_none(ca
     assert [c[:3] for c in _calls(tmp)] == [("navigation_type1", "crlunsup_ewc", "0")]
 
 
+def test_a_lane_can_take_one_kind_of_job_only(campaign):
+    env, tmp, _ = campaign
+    subprocess.run(["bash", str(LANES)], env=dict(env, KINDS="table2"), timeout=60, check=True)
+    runs = [c[:3] for c in _calls(tmp)]
+    assert runs == [("halfcheetah", m, "0") for m in ("dacorl", "oracle", "naive", "llirl")]
+
+
 def test_a_commit_off_main_is_refused_before_any_run(campaign):
     env, tmp, _ = campaign
     r = subprocess.run(
