@@ -44,3 +44,39 @@ def compact_rrd(path: str | os.PathLike, *, verify: bool = True) -> tuple[bool, 
         return False, f"compaction failed ({e}); file left as written"
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def compact_finished(paths: list[Path]) -> int:
+    """Compact the ``run.rrd`` of each finished run given (a run directory, or a tree of
+    them); one line each; 1 if any could not be done. A run still going (no ``summary.json``,
+    or its directory locked) is left alone: compacting a file its writer still appends to
+    would lose what it writes next."""
+    from dacorl.runlock import RunDirInUse, RunLock
+
+    rc = 0
+    files = sorted(f for p in paths for f in ([p] if p.name == "run.rrd" else p.rglob("run.rrd")))
+    for f in files:
+        if not (f.parent / "summary.json").exists():
+            print(f"skipped: {f}: the run has not finished")
+            continue
+        try:
+            with RunLock(f.parent):
+                done, what = compact_rrd(f)
+        except RunDirInUse:
+            print(f"skipped: {f}: its run directory is in use")
+            continue
+        print(f"{f}: {what}")
+        rc |= not done
+    return rc
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="python -m dacorl.tracking.rrd_compact",
+        description="Compact the run.rrd of finished runs (those written before the sink "
+        "compacted on close, or whose compaction failed).",
+    )
+    ap.add_argument("paths", nargs="+", type=Path, help="run directories, trees of them, or files")
+    sys.exit(compact_finished(ap.parse_args().paths))

@@ -279,3 +279,29 @@ def test_period_episodes_record(tmp_path):
     sink.close()
     ch = _chunks(tmp_path / "e.rrd")
     assert len(_latest(ch["/behaviour/paths"], "LineStrips2D:strips")) == 2
+
+
+def test_compacting_finished_runs_afterwards_leaves_running_ones_alone(tmp_path, capsys):
+    """`python -m dacorl.tracking.rrd_compact <tree>`: the recordings of runs written before
+    the sink compacted on close shrink; a run without a summary, or one whose directory is
+    locked by a live process, is skipped with one line."""
+    from dacorl.runlock import RunLock
+    from dacorl.tracking.rrd_compact import compact_finished
+
+    dirs = {n: tmp_path / n for n in ("done", "going", "locked")}
+    for d in dirs.values():
+        d.mkdir()
+        _write(d / "run.rrd", num_tasks=12, compact=False)
+    (dirs["done"] / "summary.json").write_text("{}")
+    (dirs["locked"] / "summary.json").write_text("{}")
+    before = {n: (d / "run.rrd").read_bytes() for n, d in dirs.items()}
+    with RunLock(dirs["locked"]):
+        assert compact_finished([tmp_path]) == 0
+    out = capsys.readouterr().out
+    assert f"skipped: {dirs['going'] / 'run.rrd'}: the run has not finished" in out
+    assert f"skipped: {dirs['locked'] / 'run.rrd'}: its run directory is in use" in out
+    for n in ("going", "locked"):
+        assert (dirs[n] / "run.rrd").read_bytes() == before[n]
+    after = dirs["done"] / "run.rrd"
+    assert after.stat().st_size < len(before["done"]) and "compacted" in out
+    assert read_blueprint(after)["order"]  # still a recording the viewer opens with its layout
