@@ -91,9 +91,10 @@ def check_run_dir(out_dir: Path, cfg, resume: bool) -> dict | None:
             f"{out_dir} already holds a finished run; choose another "
             "hydra.run.dir (or pass resume=true to skip it)"
         )
-    if resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
+    interrupted = any((out_dir / n).exists() for n in (LATEST, PREVIOUS))
+    if interrupted and resume:
         check_commit(out_dir)  # an interrupted run continues at the code it began with
-    if not resume and any((out_dir / n).exists() for n in (LATEST, PREVIOUS)):
+    if interrupted and not resume:
         raise RunDirInUse(
             f"{out_dir} holds an interrupted run; resume=true continues it "
             "(or choose another hydra.run.dir)"
