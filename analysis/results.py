@@ -3,13 +3,21 @@
 A results directory (``analysis/results/`` holds the published one) has
 
 - ``runs.csv``: the tidy per-run table (:attr:`RunSet.runs`), floats written exactly;
-- ``curves.csv.gz``: R_ave at every test of every run (Figs. 3, 9);
-- ``train.csv.gz``: per run (by row index of ``runs.csv``) and within-task iteration, the
-  mean training return over the run's periods: Fig. 7's curve (each run's metrics.mcap keeps
-  every iteration; read back, ``period`` is -1 for "all periods");
-- ``summaries.jsonl.gz``: each finished run's ``summary.json``, one per line, floats at 6
-  significant digits and without the R_ave curve (``curves.csv.gz`` has it exactly);
-- ``results.json``: the manifest (format version, run count, the commit that wrote it).
+- ``results.json``: the manifest (format version, run count, the commit that wrote it);
+- ``runs/<protocol>/<env>/<method>/``, one shard per table cell, each with, keyed by run path:
+
+  - ``curves.csv.gz``: R_ave at every test of every run (Figs. 3, 9);
+  - ``train.csv.gz``: per run and within-task iteration, the mean training return over the
+    run's periods: Fig. 7's curve (each run's metrics.mcap keeps every iteration; read back,
+    ``period`` is -1 for "all periods");
+  - ``test_returns.csv.gz``: per run and test, the T per-task test returns;
+  - ``summaries.jsonl.gz``: each finished run's ``summary.json``, one per line, floats at 6
+    significant digits and without the R_ave curve (``curves.csv.gz`` has it exactly).
+
+Sharding keeps each file small (a paper-protocol run's test returns are ~90 kB) and makes an
+export rewrite only the cells whose runs changed. Format 1 (one file of each, ``train`` and
+``test_returns`` keyed by row index of runs.csv) is still read, and an export into it
+rewrites it as format 2.
 
 The tables are built from ``runs.csv`` alone, so tables made from a results directory are
 byte for byte those made from the runs it was exported from (a test checks it). The gzip files
@@ -31,12 +39,13 @@ import pandas as pd
 from analysis.load import RunSet
 from analysis.results_read import (
     _CURVE_COLUMNS,
-    _TRAIN_COLUMNS,
     CURVES,
     FORMAT_VERSION,
     MANIFEST,
+    PER_RUN,
     PUBLISHED,
     RUNS_CSV,
+    SHARDS,
     SUMMARIES,
     TESTS,
     TRAIN,
@@ -178,14 +187,19 @@ class _Tables:
 
 def _merge_old(out: Path, new: _Tables) -> int:
     """Add to ``new`` the runs ``out`` already holds that ``new`` does not hold again; how
-    many were kept."""
+    many were kept. A run ``new`` holds again is replaced whole: none of its old rows stay."""
     old = load_results(out)
     keep_old = ~old.runs["path"].isin(set(new.runs["path"]))
-    new.curves = pd.concat([old.curves(), new.curves], ignore_index=True)
-    new.train = pd.concat([old.train(), new.train], ignore_index=True)
-    new.tests = pd.concat([old.test_returns(), new.tests], ignore_index=True)
+    kept = set(old.runs["path"][keep_old])
+
+    def old_rows(df: pd.DataFrame) -> pd.DataFrame:
+        return df[df["path"].isin(kept)]
+
+    new.curves = pd.concat([old_rows(old.curves()), new.curves], ignore_index=True)
+    new.train = pd.concat([old_rows(old.train()), new.train], ignore_index=True)
+    new.tests = pd.concat([old_rows(old.test_returns()), new.tests], ignore_index=True)
     new.duplicates = old.duplicates + new.duplicates
-    stored = {p: s for p, s in load_summaries(out).items() if p in set(old.runs["path"][keep_old])}
+    stored = {p: s for p, s in load_summaries(out).items() if p in kept}
     old_runs = old.runs[keep_old].copy()
     if "commit" not in old_runs:  # exports before 2026-12-16: provenance from summaries
         old_runs = _git_columns(old_runs, stored)
@@ -194,34 +208,46 @@ def _merge_old(out: Path, new: _Tables) -> int:
     return int(keep_old.sum())
 
 
+def _unique(df: pd.DataFrame, keys: list[str], what: str) -> pd.DataFrame:
+    """``df`` sorted by ``keys``, which must identify its rows: a run's row twice is a bug."""
+    dup = df.duplicated(subset=keys)
+    if dup.any():
+        row = df[dup].iloc[0]
+        raise ValueError(f"{what}: {int(dup.sum())} repeated rows, e.g. {dict(row[keys])}")
+    return df.sort_values(keys, kind="stable").reset_index(drop=True)
+
+
+def _cells(runs: pd.DataFrame) -> dict[str, Path]:
+    """path -> its shard directory, SHARDS/<protocol>/<env>/<method>: one per table cell, so
+    each file stays small and an export rewrites only the cells whose runs changed."""
+    cols = (runs[c] for c in ("path", "protocol", "env", "method"))
+    return {p: Path(SHARDS, str(pr), str(e), str(m)) for p, pr, e, m in zip(*cols, strict=True)}
+
+
 def _write(out: Path, t: _Tables, partial: int) -> list[Path]:
-    runs = t.runs.sort_values("path").reset_index(drop=True)
+    runs = _unique(t.runs, ["path"], RUNS_CSV)
     keep = set(runs["path"])
-    index = {p: i for i, p in enumerate(runs["path"])}
     curves = t.curves[t.curves["path"].isin(keep)][_CURVE_COLUMNS]
+    curves = _unique(curves, ["path", "global_iteration"], CURVES)
     train = t.train[t.train["path"].isin(keep)]
     train = train.groupby(["path", "iteration"], as_index=False)["train_return"].mean()
-    train = pd.DataFrame(
-        {
-            "run": train["path"].map(index),
-            "iteration": train["iteration"],
-            "train_return": train["train_return"],
-        }
-    )[_TRAIN_COLUMNS]
-    tests = t.tests[t.tests["path"].isin(keep)]
-    tests = pd.DataFrame(
-        {"run": tests["path"].map(index), "test": tests["test"], "returns": tests["returns"]}
-    ).sort_values(["run", "test"])
-    lines = [
-        json.dumps({"path": p, "summary": t.summaries[p]}, sort_keys=True)
-        for p in sorted(keep)
-        if p in t.summaries
-    ]
+    tests = _unique(t.tests[t.tests["path"].isin(keep)], ["path", "test"], TESTS)
+    cell = _cells(runs)
+    files: list[Path] = []
+    for rel in sorted(set(cell.values())):
+        mine = {p for p, c in cell.items() if c == rel}
+        (out / rel).mkdir(parents=True, exist_ok=True)
+        lines = [
+            json.dumps({"path": p, "summary": t.summaries[p]}, sort_keys=True) + "\n"
+            for p in sorted(mine)
+            if p in t.summaries
+        ]
+        for name, df in ((CURVES, curves), (TRAIN, train), (TESTS, tests)):
+            _write_gz(out / rel / name, df[df["path"].isin(mine)].to_csv(index=False))
+        _write_gz(out / rel / SUMMARIES, "".join(lines))
+        files += [out / rel / n for n in PER_RUN]
+    _remove_stale(out, set(files))
     write_atomic(out / RUNS_CSV, runs.to_csv(index=False).encode())
-    _write_gz(out / CURVES, curves.to_csv(index=False))
-    _write_gz(out / TRAIN, train.to_csv(index=False))
-    _write_gz(out / TESTS, tests.to_csv(index=False))
-    _write_gz(out / SUMMARIES, "".join(s + "\n" for s in lines))
     manifest = {
         "format": FORMAT_VERSION,
         "runs": len(runs),
@@ -233,7 +259,19 @@ def _write(out: Path, t: _Tables, partial: int) -> list[Path]:
         "duplicates": sorted({(a, b) for a, b in t.duplicates if b in keep}),
     }
     write_atomic(out / MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
-    return [out / n for n in (RUNS_CSV, CURVES, TRAIN, TESTS, SUMMARIES, MANIFEST)]
+    return [out / RUNS_CSV, *files, out / MANIFEST]
+
+
+def _remove_stale(out: Path, files: set[Path]) -> None:
+    """Remove per-run files this export did not write: format 1's top-level files (now read
+    back into the shards) and the shards of cells that no longer hold a run."""
+    for name in PER_RUN:
+        for f in [out / name, *(out / SHARDS).glob(f"*/*/*/{name}")]:
+            if f.exists() and f not in files:
+                f.unlink()
+    for d in sorted((out / SHARDS).glob("**/"), key=lambda d: -len(d.parts)):
+        if d.is_dir() and not any(d.iterdir()):
+            d.rmdir()
 
 
 def export(

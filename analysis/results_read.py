@@ -13,22 +13,41 @@ import pandas as pd
 
 from analysis.load import ID_COLUMNS, RunSet
 
-FORMAT_VERSION = 1
+#: 2: the per-run files are sharded by cell (SHARDS), keyed by run path; 1: one file each,
+#: ``train`` and ``test_returns`` keyed by row index of runs.csv (still read)
+FORMAT_VERSION = 2
+READS = (1, 2)
 MANIFEST = "results.json"
 RUNS_CSV = "runs.csv"
 CURVES = "curves.csv.gz"
 TRAIN = "train.csv.gz"
 SUMMARIES = "summaries.jsonl.gz"
 TESTS = "test_returns.csv.gz"
+#: format 2: the directory of shards, one per table cell: SHARDS/<protocol>/<env>/<method>/
+SHARDS = "runs"
+PER_RUN = (CURVES, TRAIN, TESTS, SUMMARIES)
 #: the published results, read by ``make tables`` / ``make figures`` when outputs/ has no runs
 PUBLISHED = Path(__file__).resolve().parent / "results"
 
 _CURVE_COLUMNS = ["path", "global_iteration", "period", "iteration", "R_ave"]
-_TRAIN_COLUMNS = ["run", "iteration", "train_return"]
 
 
 def is_results_dir(path: str | os.PathLike) -> bool:
     return (Path(path) / MANIFEST).is_file()
+
+
+def shard_files(path: Path, name: str) -> list[Path]:
+    """The files ``name`` (one of PER_RUN) of a results directory: its shards (format 2), or
+    the one top-level file (format 1), in a fixed order."""
+    shards = sorted((path / SHARDS).glob(f"*/*/*/{name}"))
+    return shards or [p for p in (path / name,) if p.exists()]
+
+
+def _read_csvs(path: Path, name: str, **kw) -> pd.DataFrame | None:
+    files = shard_files(path, name)
+    if not files:
+        return None
+    return pd.concat([pd.read_csv(f, **kw) for f in files], ignore_index=True)
 
 
 def _git_columns(runs: pd.DataFrame, summaries: dict) -> pd.DataFrame:
@@ -72,7 +91,9 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
     path = Path(path)
     manifest = _manifest(path)
     runs = _read_runs(path)
-    curves = pd.read_csv(path / CURVES, dtype={"path": str})
+    curves = _read_csvs(path, CURVES, dtype={"path": str})
+    if curves is None:
+        curves = pd.DataFrame(columns=_CURVE_COLUMNS)
     paths = runs["path"].to_numpy()
     train = _read_train(path, paths)
     missing = [c for c in ID_COLUMNS if c not in runs.columns]
@@ -86,10 +107,10 @@ def load_results(path: str | os.PathLike) -> StoredRunSet:
 def _manifest(path: Path) -> dict:
     """The manifest, if this analysis reads its format."""
     manifest = json.loads((path / MANIFEST).read_text())
-    if manifest.get("format") != FORMAT_VERSION:
+    if manifest.get("format") not in READS:
         raise ValueError(
             f"{path / MANIFEST}: format {manifest.get('format')!r}, this "
-            f"analysis reads format {FORMAT_VERSION}; re-export the runs with "
+            f"analysis reads formats {list(READS)}; re-export the runs with "
             "python -m analysis export"
         )
     return manifest
@@ -116,7 +137,7 @@ def _read_runs(path: Path) -> pd.DataFrame:
         runs["status"] = runs["status"].fillna("")
     if "commit" not in runs or "assignments" not in runs:
         # exports before 2026-12-17 lack these columns: the summaries hold them
-        summaries = load_summaries(path) if (path / SUMMARIES).exists() else {}
+        summaries = load_summaries(path)
         if "commit" not in runs:
             runs = _git_columns(runs, summaries)
         if "assignments" not in runs:
@@ -128,12 +149,22 @@ def _read_runs(path: Path) -> pd.DataFrame:
     return runs
 
 
+def _path_column(t: pd.DataFrame, paths) -> pd.Series | list:
+    """The run paths of a per-run table: its ``path`` column (format 2) or, from format 1,
+    its ``run`` row indices into runs.csv."""
+    if "path" in t:
+        return t["path"].astype(str)
+    return paths[t["run"].to_numpy()] if len(t) else []
+
+
 def _read_train(path: Path, paths) -> pd.DataFrame:
     """train.csv.gz, by run path (``period`` -1: all periods)."""
-    train = pd.read_csv(path / TRAIN)
+    train = _read_csvs(path, TRAIN)
+    if train is None:
+        train = pd.DataFrame(columns=["path", "iteration", "train_return"])
     return pd.DataFrame(
         {
-            "path": paths[train["run"].to_numpy()] if len(train) else [],
+            "path": _path_column(train, paths),
             "period": -1,
             "iteration": train["iteration"],
             "train_return": train["train_return"],
@@ -143,12 +174,12 @@ def _read_train(path: Path, paths) -> pd.DataFrame:
 
 def _read_tests(path: Path, paths) -> pd.DataFrame | None:
     """test_returns.csv.gz by run path, or None (exports before 2026-12-16 have none)."""
-    if not (path / TESTS).exists():
+    t = _read_csvs(path, TESTS, dtype={"returns": str, "path": str}, keep_default_na=False)
+    if t is None:
         return None
-    t = pd.read_csv(path / TESTS, dtype={"returns": str}, keep_default_na=False)
     return pd.DataFrame(
         {
-            "path": paths[t["run"].to_numpy()] if len(t) else [],
+            "path": _path_column(t, paths),
             "test": t["test"],
             "returns": t["returns"],
         }
@@ -157,5 +188,8 @@ def _read_tests(path: Path, paths) -> pd.DataFrame | None:
 
 def load_summaries(path: str | os.PathLike) -> dict[str, dict]:
     """path -> summary of each finished run of a results directory."""
-    with gzip.open(Path(path) / SUMMARIES, "rt") as f:
-        return {d["path"]: d["summary"] for d in map(json.loads, f)}
+    out: dict[str, dict] = {}
+    for file in shard_files(Path(path), SUMMARIES):
+        with gzip.open(file, "rt") as f:
+            out.update((d["path"], d["summary"]) for d in map(json.loads, f))
+    return out

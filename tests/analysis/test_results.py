@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from analysis.__main__ import main as analysis_main
@@ -33,6 +34,11 @@ def exported(tmp_path_factory, cache_dir) -> Path:
 
 def _files(d: Path) -> list[str]:
     return sorted(p.name for p in d.iterdir() if p.is_file())
+
+
+def _tree(d: Path) -> list[str]:
+    """Every file under ``d``, relative: a results directory's shards included."""
+    return sorted(str(p.relative_to(d)) for p in d.rglob("*") if p.is_file())
 
 
 def test_tables_from_results_equal_tables_from_runs_byte_for_byte(exported, cache_dir, tmp_path):
@@ -82,8 +88,37 @@ def test_export_leaves_partial_runs_out_and_is_deterministic(cache_dir, tmp_path
     assert manifest["runs"] == len(rs.runs) - n_partial
     assert manifest["left_out_partial"] == n_partial
     assert not load_results(one).runs["partial"].any()
-    _, mismatch, _ = filecmp.cmpfiles(one, two, _files(one), shallow=False)
-    assert not mismatch  # gzip without timestamps: same runs, same bytes
+    assert _tree(one) == _tree(two) and any(f.startswith("runs/") for f in _tree(one))
+    _, mismatch, errors = filecmp.cmpfiles(one, two, _tree(one), shallow=False)
+    assert not mismatch and not errors  # gzip without timestamps: same runs, same bytes
+
+
+def test_exporting_the_same_runs_again_changes_no_byte(cache_dir, tmp_path):
+    # the runs an export holds again replace their old rows whole: none is kept twice, and
+    # the training curve is not averaged with its own stored copy
+    rs = load_runs(RUNS, cache_dir=cache_dir)
+    once, twice = tmp_path / "once", tmp_path / "twice"
+    export(rs, once, commits_on_main=False)
+    export(rs, twice, commits_on_main=False)
+    ex = export(rs, twice, commits_on_main=False)
+    assert ex.kept == 0 and ex.added == json.loads((once / "results.json").read_text())["runs"]
+    assert _tree(once) == _tree(twice)
+    _, mismatch, errors = filecmp.cmpfiles(once, twice, _tree(once), shallow=False)
+    assert not mismatch and not errors
+    back = load_results(twice)
+    assert not back.curves().duplicated(["path", "global_iteration"]).any()
+    assert not back.test_returns().duplicated(["path", "test"]).any()
+
+
+def test_a_results_directory_has_one_shard_per_table_cell(exported):
+    back = load_results(exported)
+    cells = back.runs.groupby(["protocol", "env", "method"])["path"].apply(set)
+    shards = sorted((exported / "runs").glob("*/*/*"))
+    assert len(shards) == len(cells)
+    for (protocol, env, method), paths in cells.items():
+        d = exported / "runs" / protocol / env / method
+        assert set(pd.read_csv(d / "curves.csv.gz")["path"]) <= paths
+        assert set(pd.read_csv(d / "train.csv.gz")["path"]) == paths
 
 
 def test_figures_build_from_results(exported, cache_dir, tmp_path):
