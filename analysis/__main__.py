@@ -105,6 +105,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="export: also runs that have not finished (flagged in the tables)",
     )
+    ap.add_argument(
+        "--replace",
+        action="store_true",
+        help="export: replace published finished runs that a run of --runs repeats (same "
+        "path) with other results (another commit or R_bar_ave); without it they are kept",
+    )
     return ap
 
 
@@ -156,7 +162,7 @@ def _export(args, out: Path, ap: argparse.ArgumentParser) -> int:
         ap.error(f"--runs: {runs} is not a tree of run directories")
     cache = None if args.no_cache else Path(args.cache or runs / ".cache")
     rs = load_runs(runs, cache_dir=cache, exclude=[out])
-    ex = export(rs, out, include_partial=args.include_partial)
+    ex = export(rs, out, include_partial=args.include_partial, replace=args.replace)
     for path, why in ex.refused:  # one line each: never published, never silently
         print(f"refused: {runs / path}: {why}", file=sys.stderr)
     for path, why in rs.broken:
@@ -169,7 +175,7 @@ def _export(args, out: Path, ap: argparse.ArgumentParser) -> int:
             if ex.partial
             else ""
         )
-        + (f"; {len(ex.refused)} refused (not from a clean commit on main)" if ex.refused else "")
+        + (f"; {len(ex.refused)} refused (reasons above)" if ex.refused else "")
         + (
             f"; {len(rs.unreadable)} run(s) just started, with nothing recorded yet, skipped"
             if rs.unreadable

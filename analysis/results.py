@@ -51,6 +51,7 @@ from analysis.results_read import (
     TRAIN,
     StoredRunSet,
     _git_columns,
+    _read_runs,
     is_results_dir,
     load_results,
     load_summaries,
@@ -274,12 +275,39 @@ def _remove_stale(out: Path, files: set[Path]) -> None:
             d.rmdir()
 
 
+def _changed(out: Path, runs: pd.DataFrame) -> list[tuple[str, str]]:
+    """(path, reason) for each finished run of ``out`` that ``runs`` holds again with other
+    results (another commit or another R_bar_ave): replacing it takes ``replace``."""
+    old = _read_runs(out)
+    both = runs.merge(old, on="path", suffixes=("", "_old"))
+    out_ = []
+    for r in both.itertuples(index=False):
+        if str(r.partial_old).lower() == "true":
+            continue  # a partial run published with --include-partial: its end replaces it
+        same_commit = pd.isna(r.commit_old) or r.commit_old == r.commit
+        same_result = r.R_bar_ave == r.R_bar_ave_old or (
+            pd.isna(r.R_bar_ave) and pd.isna(r.R_bar_ave_old)
+        )
+        if same_commit and same_result:
+            continue  # the same run again
+        out_.append(
+            (
+                r.path,
+                f"already published from {str(r.commit_old)[:9]} (R_bar_ave "
+                f"{r.R_bar_ave_old:.4g}); this copy is from {str(r.commit)[:9]} (R_bar_ave "
+                f"{r.R_bar_ave:.4g}); --replace replaces it",
+            )
+        )
+    return out_
+
+
 def export(
     rs: RunSet,
     out: str | os.PathLike,
     include_partial: bool = False,
     commits_on_main=None,
     merge: bool = True,
+    replace: bool = False,
 ) -> Exported:
     """Write the results directory ``out`` from the runs ``rs``, merged into what it holds.
 
@@ -287,20 +315,32 @@ def export(
     published table should hold finished runs only; the next export adds them once done.
     A finished run from a dirty tree or from a commit not on main is refused (left out, with
     its reason) unless ``commits_on_main`` is False (tests). With ``merge`` the runs already in
-    ``out`` stay, except those ``rs`` holds again (same path), which ``rs`` replaces.
+    ``out`` stay. A run ``rs`` holds again (same path) replaces its published copy whole if it
+    is the same run (same commit and R_bar_ave) or the copy was partial; a published finished
+    run with other results is kept, and the new one refused, unless ``replace``.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs, partial, summaries, refused = _publishable(rs, include_partial, commits_on_main)
+    merging = merge and is_results_dir(out)
+    if merging and not replace and len(runs):
+        changed = _changed(out, runs)
+        refused = refused + changed
+        runs = runs[~runs["path"].isin({p for p, _ in changed})]
+    mine = set(runs["path"])  # a refused run's rows and summary go nowhere
+
+    def only(df: pd.DataFrame) -> pd.DataFrame:
+        return df[df["path"].isin(mine)]
+
     t = _Tables(
         runs,
-        rs.curves(),
-        rs.train(),
-        _test_returns(rs),
+        only(rs.curves()),
+        only(rs.train()),
+        only(_test_returns(rs)),
         [(a, b) for a, b in rs.duplicates],
-        {p: _compact(s) for p, s in summaries.items()},
+        {p: _compact(s) for p, s in summaries.items() if p in mine},
     )
-    kept = _merge_old(out, t) if merge and is_results_dir(out) else 0
+    kept = _merge_old(out, t) if merging else 0
     files = _write(out, t, partial)
     return Exported(files, len(t.runs) - kept, kept, partial, refused)
 

@@ -110,6 +110,25 @@ def test_exporting_the_same_runs_again_changes_no_byte(cache_dir, tmp_path):
     assert not back.test_returns().duplicated(["path", "test"]).any()
 
 
+def test_a_published_run_with_other_results_is_kept_unless_replaced(cache_dir, tmp_path):
+    rs = load_runs(RUNS, cache_dir=cache_dir)
+    export(rs, tmp_path, commits_on_main=False)
+    before = {f: (tmp_path / f).read_bytes() for f in _tree(tmp_path) if f != "results.json"}
+    path = rs.runs.loc[~rs.runs["partial"], "path"].iloc[0]
+    old = float(rs.runs.loc[rs.runs["path"] == path, "R_bar_ave"].iloc[0])
+    rs.runs.loc[rs.runs["path"] == path, "R_bar_ave"] = old + 1.0  # "re-run", other result
+    ex = export(rs, tmp_path, commits_on_main=False)
+    assert [p for p, _ in ex.refused] == [path]
+    assert "already published" in ex.refused[0][1] and "--replace" in ex.refused[0][1]
+    after = {f: (tmp_path / f).read_bytes() for f in _tree(tmp_path) if f != "results.json"}
+    assert after == before  # the published copy stays, byte for byte, none of it doubled
+    ex = export(rs, tmp_path, commits_on_main=False, replace=True)
+    assert not ex.refused
+    back = load_results(tmp_path).runs.set_index("path")["R_bar_ave"]
+    assert back[path] == old + 1.0
+    assert not load_results(tmp_path).curves().duplicated(["path", "global_iteration"]).any()
+
+
 def test_a_results_directory_has_one_shard_per_table_cell(exported):
     back = load_results(exported)
     cells = back.runs.groupby(["protocol", "env", "method"])["path"].apply(set)
