@@ -1,7 +1,8 @@
 """Command line: ``python -m analysis tables|figures|alphas|sigmas|export [--runs DIR]
 [--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``,
 ``python -m analysis compare RUNS [-o FILE] [--spawn]``, ``python -m analysis features
-[--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``)."""
+[--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``),
+``python -m analysis shifts [DIR] [--protocol P]`` (where CRL-Unsup's detector fires)."""
 
 from __future__ import annotations
 
@@ -51,6 +52,10 @@ def _other_command(argv: list[str]) -> int | None:
         text, _ = kd_lambda_rule(load_runs(ap_l.parse_args(argv[1:]).runs).runs)
         print(text, end="")
         return 0
+    if argv[:1] == ["shifts"]:  # python -m analysis shifts [DIR]: CRL-Unsup's detections
+        from analysis.shifts import main as shifts_main
+
+        return shifts_main(argv[1:])
     if argv[:1] == ["features"]:  # python -m analysis features: context.features, blind
         from analysis.feature_options import main as features_main
 

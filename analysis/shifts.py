@@ -1,0 +1,113 @@
+"""Where CRL-Unsup's shift detector fires: ``python -m analysis shifts [DIR] [--protocol P]``.
+
+Each consolidation (``summary.json``: ``consolidated_batches``) has an *onset*, the batch after
+the consolidated one (docs/crlunsup.md, "Before the drop began"). An onset that is the first
+batch of a period falls on a task change: between two generating clusters or within one (the
+labels are read for this report only, never by the method); any other onset is mid-period, a
+drop of REINFORCE's or PPO's own return with no task change. Counted beside the sequence's real
+between-cluster switches: the detector's recall and its false alarms, per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from analysis.results_read import is_results_dir, load_summaries
+
+
+@dataclass(frozen=True)
+class Shifts:
+    path: str
+    env: str
+    protocol: str
+    seed: int
+    tasks_seed: int
+    consolidations: int
+    between: int  # onset at the first batch of a task from another cluster
+    within: int  # onset at the first batch of a task from the same cluster
+    mid_period: int  # onset anywhere else
+    real_between: int  # task changes of the sequence that change the cluster
+    R_bar_ave: float
+
+
+def classify(path: str, summary: dict) -> Shifts | None:
+    """The shift detections of one finished CRL-Unsup run, or None for another method."""
+    batches = summary.get("consolidated_batches")
+    labels = summary.get("true_contexts")
+    if batches is None or not labels:
+        return None
+    per_task = int(summary["iterations"]) // len(labels)
+    between = within = mid = 0
+    for b in batches:
+        # batches count updates from 1, so the onset (batch b + 1) is global iteration b
+        period, at = divmod(int(b), per_task)
+        if at != 0 or period == 0 or period >= len(labels):
+            mid += 1
+        elif labels[period] != labels[period - 1]:
+            between += 1
+        else:
+            within += 1
+    real = sum(a != b for a, b in zip(labels[1:], labels[:-1], strict=True))
+    return Shifts(
+        path,
+        summary["env"],
+        summary.get("protocol", "?"),
+        int(summary["seed"]),
+        int(summary["tasks_seed"]),
+        len(batches),
+        between,
+        within,
+        mid,
+        real,
+        float(summary["R_bar_ave"]),
+    )
+
+
+def _summaries(root: Path) -> dict[str, dict]:
+    """path -> summary of every finished run under ``root`` (a results directory or a tree of
+    runs; summaries are JSON, nothing is executed)."""
+    if is_results_dir(root):
+        return load_summaries(root)
+    out = {}
+    for f in sorted(root.rglob("summary.json")):
+        out[os.path.relpath(f.parent, root)] = json.loads(f.read_text())
+    return out
+
+
+def shifts_table(root: Path, protocol: str | None = None) -> list[Shifts]:
+    rows = [classify(p, s) for p, s in _summaries(root).items()]
+    rows = [r for r in rows if r is not None and (protocol is None or r.protocol == protocol)]
+    envs = list(dict.fromkeys(sorted(r.env for r in rows)))
+    return sorted(rows, key=lambda r: (r.protocol, envs.index(r.env), r.tasks_seed, r.seed))
+
+
+def shifts_markdown(rows: list[Shifts]) -> str:
+    head = (
+        "| env | protocol | tasks.seed | seed | consolidations | onset at a between-cluster "
+        "switch | within-cluster switch | mid-period | real between-cluster switches | "
+        "R_bar_ave |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    return head + "".join(
+        f"| {r.env} | {r.protocol} | {r.tasks_seed} | {r.seed} | {r.consolidations} | "
+        f"{r.between} | {r.within} | {r.mid_period} | {r.real_between} | {r.R_bar_ave:.2f} |\n"
+        for r in rows
+    )
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis shifts", description=__doc__)
+    ap.add_argument("runs", nargs="?", default="analysis/results", help="results dir or run tree")
+    ap.add_argument("--protocol", default=None, help="only runs of this protocol")
+    args = ap.parse_args(argv)
+    root = Path(args.runs)
+    if not root.is_dir():
+        ap.error(f"runs: {root} is not a directory")
+    rows = shifts_table(root, args.protocol)
+    print(shifts_markdown(rows), end="")
+    if not rows:
+        print(f"(no finished CRL-Unsup run under {root})")
+    return 0
