@@ -2,7 +2,8 @@
 [--out DIR]``, ``python -m analysis status SWEEP_DIR``, ``python -m analysis report [--check]``,
 ``python -m analysis compare RUNS [-o FILE] [--spawn]``, ``python -m analysis features
 [--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``),
-``python -m analysis shifts [DIR] [--protocol P]`` (where CRL-Unsup's detector fires)."""
+``python -m analysis shifts [DIR] [--protocol P]`` (where CRL-Unsup's detector fires),
+``python -m analysis campaign [DIR]`` (the campaign's per-run status table)."""
 
 from __future__ import annotations
 
@@ -52,6 +53,10 @@ def _other_command(argv: list[str]) -> int | None:
         text, _ = kd_lambda_rule(load_runs(ap_l.parse_args(argv[1:]).runs).runs)
         print(text, end="")
         return 0
+    if argv[:1] == ["campaign"]:  # python -m analysis campaign [DIR]: per-run status
+        from analysis.campaign import main as campaign_main
+
+        return campaign_main(argv[1:])
     if argv[:1] == ["shifts"]:  # python -m analysis shifts [DIR]: CRL-Unsup's detections
         from analysis.shifts import main as shifts_main
 

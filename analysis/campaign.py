@@ -1,0 +1,124 @@
+"""The campaign's per-run status table (docs/campaign.md, "Status"):
+``python -m analysis campaign [DIR] [--protocol paper]``.
+
+One row per (env, method) of the finished runs under DIR (a tree of run directories): the
+learning seeds, and by seed R_bar_ave, forgetting, K_T, ARI and the minutes a run takes,
+measured as the median period time (from the timestamps of ``train.log``) times the number of
+periods, so that a run paused for tests or resumed after a stop is not charged for the pause.
+Everything is read as text (JSON and log lines); nothing from a run directory is executed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+from analysis.style import ENVS, METHOD_LABELS, METHODS
+
+#: a period's end in train.log: "[2026-12-16 18:24:44,001][dacorl][INFO] - period 1/50: ..."
+_PERIOD_LINE = re.compile(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),\d+\].* period (\d+)/(\d+):")
+
+
+@dataclass(frozen=True)
+class RunStatus:
+    env: str
+    method: str
+    seed: int
+    R_bar_ave: float
+    forgetting: float
+    num_contexts: int
+    ari: float
+    minutes: float | None  # median period x periods; None without a train.log
+
+
+def run_minutes(log: Path) -> float | None:
+    """Median time between consecutive period ends in ``log``, times the number of periods."""
+    if not log.is_file():
+        return None
+    ends, periods = [], 0
+    for line in log.read_text(errors="replace").splitlines():
+        m = _PERIOD_LINE.search(line)
+        if m:
+            ends.append(datetime.fromisoformat(m.group(1)))
+            periods = int(m.group(3))
+    gaps = [(b - a).total_seconds() for a, b in zip(ends, ends[1:], strict=False)]
+    if not gaps:
+        return None
+    return statistics.median(gaps) * periods / 60
+
+
+def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]:
+    rows = []
+    for f in sorted(root.rglob("summary.json")):
+        s = json.loads(f.read_text())
+        if protocol is not None and s.get("protocol") != protocol:
+            continue
+        rows.append(
+            RunStatus(
+                s["env"],
+                s["method"],
+                int(s["seed"]),
+                float(s["R_bar_ave"]),
+                float(s["forgetting"]),
+                int(s["num_contexts"]),
+                float(s.get("ari", float("nan"))),
+                run_minutes(f.parent / "train.log"),
+            )
+        )
+    return rows
+
+
+def _order(key: tuple[str, str]) -> tuple[int, int, str, str]:
+    env, method = key
+    e = ENVS.index(env) if env in ENVS else len(ENVS)
+    m = METHODS.index(method) if method in METHODS else len(METHODS)
+    return e, m, env, method
+
+
+def campaign_markdown(rows: list[RunStatus]) -> str:
+    cells: dict[tuple[str, str], list[RunStatus]] = {}
+    for r in rows:
+        cells.setdefault((r.env, r.method), []).append(r)
+
+    def by_seed(rs: list[RunStatus], get, fmt: str = "{:.2f}") -> str:
+        return ", ".join(fmt.format(get(r)) for r in rs)
+
+    out = [
+        "| env | method | seeds | R_bar_ave by seed | forgetting by seed | K_T by seed | ARI by "
+        "seed | min per run (median period x periods) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for key in sorted(cells, key=_order):
+        rs = sorted(cells[key], key=lambda r: r.seed)
+        minutes = ", ".join("–" if r.minutes is None else f"{r.minutes:.0f}" for r in rs)
+        k_t = by_seed(rs, lambda r: r.num_contexts, "{}")
+        out.append(
+            f"| {key[0]} | {METHOD_LABELS.get(key[1], key[1])} | "
+            f"{','.join(str(r.seed) for r in rs)} | {by_seed(rs, lambda r: r.R_bar_ave)} | "
+            f"{by_seed(rs, lambda r: r.forgetting)} | {k_t} | "
+            f"{by_seed(rs, lambda r: r.ari)} | {minutes} |"
+        )
+    timed = [r.minutes for r in rows if r.minutes is not None]
+    out.append("")
+    out.append(
+        f"{len(rows)} runs; {sum(timed) / 60:.1f} CPU-hours (median period x periods, "
+        f"{len(timed)} runs with a train.log)"
+    )
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis campaign", description=__doc__)
+    ap.add_argument("runs", nargs="?", default="../campaign/out", help="tree of run directories")
+    ap.add_argument("--protocol", default="paper", help="only runs of this protocol (paper)")
+    args = ap.parse_args(argv)
+    root = Path(args.runs)
+    if not root.is_dir():
+        ap.error(f"runs: {root} is not a directory")
+    print(campaign_markdown(campaign_runs(root, args.protocol)), end="")
+    return 0

@@ -1,0 +1,53 @@
+"""The campaign's per-run status table (analysis/campaign.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from analysis.__main__ import main as analysis_main
+from analysis.campaign import campaign_runs, run_minutes
+
+
+def _run(root: Path, env: str, method: str, seed: int, protocol: str, gaps_s=None) -> None:
+    d = root / env / method / f"seed{seed}"
+    d.mkdir(parents=True)
+    s = dict(env=env, method=method, seed=seed, protocol=protocol, R_bar_ave=-10.0 - seed)
+    s.update(forgetting=1.5, num_contexts=4, ari=0.9)
+    (d / "summary.json").write_text(json.dumps(s))
+    if gaps_s is not None:
+        t, lines = 0, []
+        for p, g in enumerate([0, *gaps_s], start=1):
+            t += g
+            lines.append(
+                f"[2026-12-16 10:{t // 60:02d}:{t % 60:02d},123][dacorl][INFO] - period "
+                f"{p}/{len(gaps_s) + 1}: context 0 (true 0), K=1, R_ave -20.0"
+            )
+        (d / "train.log").write_text("\n".join(["some other line", *lines]) + "\n")
+
+
+def test_minutes_are_the_median_period_times_the_periods(tmp_path):
+    # 5 periods, gaps 10, 20, 600 (a pause), 30 s: median 25 s x 5 periods, not the 660 s span
+    _run(tmp_path, "navigation_type1", "naive", 0, "paper", gaps_s=[10, 20, 600, 30])
+    log = tmp_path / "navigation_type1" / "naive" / "seed0" / "train.log"
+    assert run_minutes(log) == pytest.approx(25 * 5 / 60)
+    assert run_minutes(tmp_path / "missing.log") is None
+
+
+def test_the_table_keeps_one_protocol_and_the_fixed_order(tmp_path, capsys):
+    _run(tmp_path, "navigation_type2", "dacorl", 1, "paper", gaps_s=[60])
+    _run(tmp_path, "navigation_type2", "dacorl", 0, "paper")
+    _run(tmp_path, "navigation_type1", "oracle", 0, "paper")
+    _run(tmp_path, "navigation_type1", "naive", 0, "paper")
+    _run(tmp_path, "navigation_type1", "naive", 1, "quick")  # another protocol: left out
+    assert len(campaign_runs(tmp_path)) == 4
+    assert analysis_main(["campaign", str(tmp_path)]) == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| navigation")]
+    assert [r.split(" | ")[:3] for r in rows] == [
+        ["| navigation_type1", "Naive", "0"],
+        ["| navigation_type1", "DaCoRL (Oracle)", "0"],
+        ["| navigation_type2", "DaCoRL", "0,1"],
+    ]
+    assert rows[2].split(" | ")[3] == "-10.00, -11.00" and rows[2].endswith("| –, 2 |")
