@@ -5,7 +5,13 @@ One row per (env, method) of the finished runs under DIR (a tree of run director
 learning seeds, and by seed R_bar_ave, forgetting, K_T, ARI and the minutes a run takes,
 measured as the median period time (from the timestamps of ``train.log``) times the number of
 periods, so that a run paused for tests or resumed after a stop is not charged for the pause.
-Everything is read as text (JSON and log lines); nothing from a run directory is executed.
+Everything is read as data (JSON, log lines, MCAP records); nothing from a run directory is
+executed.
+
+``--flat`` lists instead, per finished run, the *flat periods*: those whose last 100 training
+iterations all return about the same very low value (mean below -90, std below 1 on
+navigation's 100-step episodes), where the policy is stuck and no longer explores, like the
+Type II tasks whose puddle blocks the straight path to the goal (docs/campaign.md).
 """
 
 from __future__ import annotations
@@ -112,13 +118,46 @@ def campaign_markdown(rows: list[RunStatus]) -> str:
     return "\n".join(out) + "\n"
 
 
+def flat_periods(run_dir: Path, below: float = -90.0, spread: float = 1.0) -> list[int]:
+    """Periods (from 0) whose last 100 training returns have mean < ``below`` and std <
+    ``spread``: the policy returns the same bad episode over and over."""
+    import numpy as np
+
+    from dacorl.tracking.reader import read_run
+
+    topics, _ = read_run(run_dir)
+    by: dict[int, list[float]] = {}
+    for r in topics.get("/train", []):
+        by.setdefault(int(r["period"]), []).append(float(r["train_return"]))
+    return [
+        p for p, v in sorted(by.items()) if np.mean(v[-100:]) < below and np.std(v[-100:]) < spread
+    ]
+
+
+def flat_markdown(root: Path, protocol: str | None = "paper") -> str:
+    out = ["| run | flat periods | their true contexts |", "|---|---|---|"]
+    for f in sorted(root.rglob("summary.json")):
+        s = json.loads(f.read_text())
+        if protocol is not None and s.get("protocol") != protocol:
+            continue
+        flat = flat_periods(f.parent)
+        labels = s.get("true_contexts") or []
+        ctx = ", ".join(str(labels[p]) for p in flat if p < len(labels))
+        out.append(f"| {f.parent.relative_to(root)} | {', '.join(map(str, flat))} | {ctx} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis campaign", description=__doc__)
     ap.add_argument("runs", nargs="?", default="../campaign/out", help="tree of run directories")
     ap.add_argument("--protocol", default="paper", help="only runs of this protocol (paper)")
+    ap.add_argument("--flat", action="store_true", help="list each run's flat periods instead")
     args = ap.parse_args(argv)
     root = Path(args.runs)
     if not root.is_dir():
         ap.error(f"runs: {root} is not a directory")
-    print(campaign_markdown(campaign_runs(root, args.protocol)), end="")
+    if args.flat:
+        print(flat_markdown(root, args.protocol), end="")
+    else:
+        print(campaign_markdown(campaign_runs(root, args.protocol)), end="")
     return 0

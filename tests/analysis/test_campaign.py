@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from analysis.__main__ import main as analysis_main
@@ -51,3 +52,38 @@ def test_the_table_keeps_one_protocol_and_the_fixed_order(tmp_path, capsys):
         ["| navigation_type2", "DaCoRL", "0,1"],
     ]
     assert rows[2].split(" | ")[3] == "-10.00, -11.00" and rows[2].endswith("| –, 2 |")
+
+
+def _train_record(run: Path, returns_by_period: list[list[float]]) -> None:
+    from dacorl.tracking.mcap_sink import McapSink
+
+    sink = McapSink(run / "metrics.mcap")
+    g = 0
+    for period, returns in enumerate(returns_by_period):
+        for i, r in enumerate(returns):
+            rec = dict(global_iteration=g, period=period, iteration=i, train_return=r)
+            sink.log("/train", rec, g)
+            g += 1
+    sink.close()
+
+
+def test_flat_periods_are_stuck_at_a_low_value_not_merely_low(tmp_path, capsys):
+    from analysis.campaign import flat_periods
+
+    run = tmp_path / "navigation_type2" / "oracle" / "seed0"
+    _run(tmp_path, "navigation_type2", "oracle", 0, "paper")
+    rng = np.random.default_rng(0)
+    _train_record(
+        run,
+        [
+            list(-99.4 + 0.01 * rng.standard_normal(150)),  # stuck: low and flat
+            list(-95 + 10 * rng.standard_normal(150)),  # low, still exploring
+            [-6.4] * 150,  # flat, at the optimum
+            [-50.0] * 50 + [-99.4] * 100,  # stuck over its last 100 iterations
+        ],
+    )
+    summary = json.loads((run / "summary.json").read_text())
+    (run / "summary.json").write_text(json.dumps({**summary, "true_contexts": [1, 2, 1, 3]}))
+    assert flat_periods(run) == [0, 3]
+    assert analysis_main(["campaign", str(tmp_path), "--flat"]) == 0
+    assert "| navigation_type2/oracle/seed0 | 0, 3 | 1, 3 |" in capsys.readouterr().out
