@@ -440,6 +440,9 @@ def test_the_published_ledger_gives_verdicts_only_from_paper_runs():
         if r["family"] == "table7":
             continue
         assert r["protocol"] == "paper", r["id"]
-        if r["family"] != "table8":  # Table VIII's episode counts are exact, not estimates
-            assert int(r["n_a"]) >= 2 and int(r["n_b"]) >= 2, r["id"]
+        if r["family"] == "table8":  # Table VIII's episode counts are exact, not estimates
+            continue
+        assert int(r["n_a"]) >= 2, r["id"]
+        if r["kind"] != "kvalue":  # K_T = the paper's K is one-sample: no b side
+            assert int(r["n_b"]) >= 2, r["id"]
     assert {r["shape_protocol"] for r in rows} <= {"quick", ""}
