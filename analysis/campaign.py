@@ -17,13 +17,13 @@ Type II tasks whose puddle blocks the straight path to the goal (docs/campaign.m
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import statistics
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
+from analysis.load import finished_summaries, train_records
 from analysis.style import ENVS, METHOD_LABELS, METHODS
 
 #: a period's end in train.log: "[2026-12-16 18:24:44,001][dacorl][INFO] - period 1/50: ..."
@@ -60,10 +60,7 @@ def run_minutes(log: Path) -> float | None:
 
 def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]:
     rows = []
-    for f in sorted(root.rglob("summary.json")):
-        s = json.loads(f.read_text())
-        if protocol is not None and s.get("protocol") != protocol:
-            continue
+    for d, s in finished_summaries(root, protocol):
         rows.append(
             RunStatus(
                 s["env"],
@@ -73,7 +70,7 @@ def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]
                 float(s["forgetting"]),
                 int(s["num_contexts"]),
                 float(s.get("ari", float("nan"))),
-                run_minutes(f.parent / "train.log"),
+                run_minutes(d / "train.log"),
             )
         )
     return rows
@@ -123,11 +120,8 @@ def flat_periods(run_dir: Path, below: float = -90.0, spread: float = 1.0) -> li
     ``spread``: the policy returns the same bad episode over and over."""
     import numpy as np
 
-    from dacorl.tracking.reader import read_run
-
-    topics, _ = read_run(run_dir)
     by: dict[int, list[float]] = {}
-    for r in topics.get("/train", []):
+    for r in train_records(run_dir):
         by.setdefault(int(r["period"]), []).append(float(r["train_return"]))
     return [
         p for p, v in sorted(by.items()) if np.mean(v[-100:]) < below and np.std(v[-100:]) < spread
@@ -136,14 +130,11 @@ def flat_periods(run_dir: Path, below: float = -90.0, spread: float = 1.0) -> li
 
 def flat_markdown(root: Path, protocol: str | None = "paper") -> str:
     out = ["| run | flat periods | their true contexts |", "|---|---|---|"]
-    for f in sorted(root.rglob("summary.json")):
-        s = json.loads(f.read_text())
-        if protocol is not None and s.get("protocol") != protocol:
-            continue
-        flat = flat_periods(f.parent)
+    for d, s in finished_summaries(root, protocol):
+        flat = flat_periods(d)
         labels = s.get("true_contexts") or []
         ctx = ", ".join(str(labels[p]) for p in flat if p < len(labels))
-        out.append(f"| {f.parent.relative_to(root)} | {', '.join(map(str, flat))} | {ctx} |")
+        out.append(f"| {d.relative_to(root)} | {', '.join(map(str, flat))} | {ctx} |")
     return "\n".join(out) + "\n"
 
 

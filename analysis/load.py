@@ -12,6 +12,7 @@ columns). Their names stay importable from here.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,6 +71,28 @@ def discover(root: Path, exclude: list[Path] | None = None) -> list[Path]:
         if MCAP_NAME in filenames or SUMMARY_NAME in filenames:
             found.append(Path(dirpath))
     return sorted(found)
+
+
+def finished_summaries(root: Path, protocol: str | None = None) -> list[tuple[Path, dict]]:
+    """(run directory, its ``summary.json``) of every finished run under ``root``, sorted, of
+    ``protocol`` only if given: for reports that need no record but the summary (JSON,
+    nothing executed)."""
+    out = []
+    for d in discover(root):
+        f = d / SUMMARY_NAME
+        if f.is_file():
+            s = json.loads(f.read_text())
+            if protocol is None or s.get("protocol") == protocol:
+                out.append((d, s))
+    return out
+
+
+def train_records(run_dir: Path) -> list[dict]:
+    """A run's ``/train`` records (one per update, resumed parts joined) in update order."""
+    from dacorl.tracking.reader import read_run
+
+    topics, _ = read_run(run_dir)
+    return sorted(topics.get("/train", []), key=lambda r: r["global_iteration"])
 
 
 @dataclass

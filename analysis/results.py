@@ -280,7 +280,7 @@ def _changed(out: Path, runs: pd.DataFrame) -> list[tuple[str, str]]:
     results (another commit or another R_bar_ave): replacing it takes ``replace``."""
     old = _read_runs(out)
     both = runs.merge(old, on="path", suffixes=("", "_old"))
-    out_ = []
+    changed = []
     for r in both.itertuples(index=False):
         if str(r.partial_old).lower() == "true":
             continue  # a partial run published with --include-partial: its end replaces it
@@ -290,7 +290,7 @@ def _changed(out: Path, runs: pd.DataFrame) -> list[tuple[str, str]]:
         )
         if same_commit and same_result:
             continue  # the same run again
-        out_.append(
+        changed.append(
             (
                 r.path,
                 f"already published from {str(r.commit_old)[:9]} (R_bar_ave "
@@ -298,7 +298,7 @@ def _changed(out: Path, runs: pd.DataFrame) -> list[tuple[str, str]]:
                 f"{r.R_bar_ave:.4g}); --replace replaces it",
             )
         )
-    return out_
+    return changed
 
 
 def export(

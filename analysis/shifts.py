@@ -18,11 +18,11 @@ lambda_ewc = 0 (training exactly Naive's) would detect.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from analysis.load import finished_summaries, train_records
 from analysis.results_read import is_results_dir, load_summaries
 
 
@@ -91,24 +91,17 @@ def replay(
 
 def train_returns(run_dir: Path) -> list[float]:
     """A run's batch mean training return at every update, in order (resumed parts joined)."""
-    from dacorl.tracking.reader import read_run
-
-    topics, _ = read_run(run_dir)
-    rows = sorted(topics.get("/train", []), key=lambda r: r["global_iteration"])
-    return [r["train_return"] for r in rows]
+    return [r["train_return"] for r in train_records(run_dir)]
 
 
 def replayed_table(root: Path, threshold: float, protocol: str | None = None) -> list[Shifts]:
     """Per finished run under ``root`` (any method), its detections replayed at ``threshold``."""
     rows = []
-    for f in sorted(root.rglob("summary.json")):
-        s = json.loads(f.read_text())
-        if protocol is not None and s.get("protocol") != protocol:
-            continue
+    for d, s in finished_summaries(root, protocol):
         crl = s.get("crlunsup") or {}
         kw = {k: int(crl[k]) for k in ("long_window", "short_window", "cooldown") if k in crl}
-        batches = replay(train_returns(f.parent), threshold, **kw)
-        r = classify(os.path.relpath(f.parent, root), {**s, "consolidated_batches": batches})
+        batches = replay(train_returns(d), threshold, **kw)
+        r = classify(os.path.relpath(d, root), {**s, "consolidated_batches": batches})
         if r is not None:
             rows.append(r)
     return _sorted(rows)
@@ -119,10 +112,7 @@ def _summaries(root: Path) -> dict[str, dict]:
     runs; summaries are JSON, nothing is executed)."""
     if is_results_dir(root):
         return load_summaries(root)
-    out = {}
-    for f in sorted(root.rglob("summary.json")):
-        out[os.path.relpath(f.parent, root)] = json.loads(f.read_text())
-    return out
+    return {os.path.relpath(d, root): s for d, s in finished_summaries(root)}
 
 
 def shifts_table(root: Path, protocol: str | None = None) -> list[Shifts]:
