@@ -3,7 +3,8 @@
 ``python -m analysis compare RUNS [-o FILE] [--spawn]``, ``python -m analysis features
 [--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``),
 ``python -m analysis shifts [DIR] [--protocol P]`` (where CRL-Unsup's detector fires),
-``python -m analysis campaign [DIR]`` (the campaign's per-run status table)."""
+``python -m analysis campaign [DIR]`` (the campaign's per-run status table),
+``python -m analysis reward-scale`` (navigation returns under plain and squared distance)."""
 
 from __future__ import annotations
 
@@ -61,6 +62,10 @@ def _other_command(argv: list[str]) -> int | None:
         from analysis.shifts import main as shifts_main
 
         return shifts_main(argv[1:])
+    if argv[:1] == ["reward-scale"]:  # python -m analysis reward-scale: plain vs squared
+        from analysis.reward_scale import main as reward_scale_main
+
+        return reward_scale_main(argv[1:])
     if argv[:1] == ["features"]:  # python -m analysis features: context.features, blind
         from analysis.feature_options import main as features_main
 
