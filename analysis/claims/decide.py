@@ -18,7 +18,9 @@ by several statements appears once. How a comparison is decided:
 - **ratio** of across-seed stds (the paper's "smaller standard deviations", "more stable"):
   the F test of a ratio of 1.
 - **K_T**: a one-sample t test of the paper's number of contexts; holds when every run ends
-  with it or the interval of the mean K_T lies within 0.5 of it.
+  with it or the interval of the mean K_T lies within 0.5 of it. The K_T are those of context
+  detection alone on learning seeds 0-4 (a run forms exactly these at any protocol:
+  claims/contexts.py), or the runs' where no current detection record exists.
 - **alpha range** (Table VII): from context detection alone, which trains nothing and is the
   same at every protocol: holds when one range of alpha gives the K_T on every learning seed.
 - **counts** (Table VIII): exact episode counts, no test.
@@ -36,6 +38,7 @@ from dataclasses import replace
 
 import pandas as pd
 
+from analysis.claims.contexts import detected_contexts
 from analysis.claims.model import (
     ENVS,
     FAMILIES,
@@ -71,6 +74,8 @@ class _Runs:
         if not k.empty:
             k = k.assign(K_group=[_k_group(x) for x in k["num_contexts"]])
         self.k = k
+        # K_T claims: detection alone gives a run's K_T at any protocol (claims/contexts.py)
+        self.detected = detected_contexts(ctx.defaults) if protocol == VERDICT_PROTOCOL else {}
 
     def any(self) -> bool:
         return not (self.main.empty and self.head.empty and self.k.empty)
@@ -105,6 +110,11 @@ def _estimate(cmp: Cmp, runs: _Runs) -> tuple[Estimate | None, str]:
     """The comparison's estimate on ``runs`` and how the seeds were treated."""
     a, b = runs.per_seed(cmp, cmp.a), runs.per_seed(cmp, cmp.b) if cmp.b else {}
     if cmp.kind == "kvalue":
+        found = runs.detected.get(cmp.env)
+        if found:
+            ks = [float(k) for _, k in sorted(found.items())]
+            how = f"t; detection alone, learning seeds {min(found)}-{max(found)}"
+            return one_sample(ks, float(PAPER_K[cmp.env])), how
         if not a:
             return None, ""
         return one_sample([v for v, _ in a.values()], float(PAPER_K[cmp.env])), "t"

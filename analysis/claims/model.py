@@ -18,7 +18,7 @@ FAMILIES = {
     "table1": ("R̄_ave, navigation (Table I, Fig. 3)", "R_bar_ave", "max"),
     "table2": ("R̄_ave, MuJoCo (Table II, Fig. 5)", "R_bar_ave", "max"),
     "spread": ("across-seed std of R̄_ave (Tables I, II)", "R_bar_ave", "min"),
-    "contexts": ("number of contexts K_T of DaCoRL's runs", "num_contexts", None),
+    "contexts": ("number of contexts K_T DaCoRL forms (detection alone)", "num_contexts", None),
     "table3": ("R̄_ave against K_T (Table III, Fig. 9)", "R_bar_ave", "max"),
     "fig7": (
         "training return, first 100 iterations of each task (Fig. 7)",

@@ -51,7 +51,9 @@ def header(ctx: Context, pv: dict) -> list[str]:
         f'{d["mujoco"]:g} (MuJoCo), "relatively minor" {d["table3"]:g} (Table III).',
         "- **ratio** of across-seed stds: the F test of a ratio of 1. **K_T**: the t test of "
         "the paper's count; holds when every run ends with it or the interval of the mean lies "
-        "within 0.5 of it. **alpha ranges**: context detection alone (no training: the same at "
+        "within 0.5 of it; the K_T of context detection alone on learning seeds 0-4, which is "
+        "the K_T a run of each seed forms at any protocol (its exploration does not depend on "
+        "what it learns). **alpha ranges**: context detection alone (no training: the same at "
         "every protocol). **episodes**: exact counts.",
         f"- **Holm** within each family (the paper table the comparison reads), over every "
         f"comparison planned in it, runs or not; a verdict needs an adjusted p below {ALPHA:g} "

@@ -314,3 +314,87 @@ def test_ledger_files_are_written_and_consistent():
     assert len(cs.strip().splitlines()) == len(c) + 1
     assert "\\begin{longtable}" in tex and "\\_" not in tex.split("\\begin")[0]
     assert not math.isnan(c[0]["effect"])
+
+
+def _published_record():
+    import json
+
+    from analysis.results_read import PUBLISHED
+
+    return json.loads((PUBLISHED / "sigma_selection.json").read_text())
+
+
+def _current(record, **change):
+    """Defaults whose detector setting is the one each record was made at."""
+    return {
+        r["env"]: {
+            **DEFAULTS[r["env"]],
+            "context": {"sigma": r["sigma"], "alpha": r["alpha"], **change},
+        }
+        for r in record
+    }
+
+
+def test_detected_contexts_need_the_current_detector_setting(tmp_path):
+    from analysis.claims.contexts import detected_contexts
+
+    rec = [
+        {"env": "hopper", "sigma": 0.03, "alpha": 1e-30, "seeds": [0, 1, 2],
+         "check": {"0": {"K_T": [9, 8, 7]}, "1": {"K_T": [1, 1, 1]}}},
+    ]  # fmt: skip
+    f = tmp_path / "sigma_selection.json"
+    f.write_text(__import__("json").dumps(rec))
+    ok = {"hopper": {"context": {"sigma": 0.03, "alpha": 1e-30, "features": "mean"}}}
+    assert detected_contexts(ok, f) == {"hopper": {0: 9, 1: 8, 2: 7}}  # tables' seq., by seed
+    for stale in ({"sigma": 0.04}, {"alpha": 1e-29}, {"features": "standardized"}):
+        d = {"hopper": {"context": {**ok["hopper"]["context"], **stale}}}
+        assert detected_contexts(d, f) == {}
+    assert detected_contexts(ok, tmp_path / "none.json") == {}
+
+
+def test_kt_claims_read_detection_alone_where_the_record_is_current():
+    record = _published_record()
+    want = {r["env"]: r["check"]["0"]["K_T"] for r in record}
+    rows = [
+        {"env": "navigation_type2", "method": "dacorl", "seed": 0, "R_bar_ave": -20.0, "path": "r"}
+    ]
+    for defaults, n, effect in (
+        (_current(record), 5, sum(want["navigation_type2"]) / 5),
+        (DEFAULTS, 1, 4.0),  # another sigma: the runs' own K_T (4 in _runs)
+    ):
+        ctx = Context(runs=_runs(rows), defaults=defaults, intervals={})
+        _, crows = build_ledger(ctx, PV)
+        r = next(r for r in crows if r["family"] == "contexts" and r["env"] == "navigation_type2")
+        assert (r["n_a"], r["effect"]) == (n, pytest.approx(effect))
+    hop = next(r for r in build_ledger(Context(_runs([]), _current(record), {}), PV)[1]
+               if r["family"] == "contexts" and r["env"] == "hopper")  # fmt: skip
+    assert hop["n_a"] == 5 and hop["verdict"] == "contradicted"  # K_T 15-21, not 4
+
+
+def test_published_dacorl_runs_formed_the_detected_kt():
+    """The premise of reading K_T off detection: every published DaCoRL run at the current
+    detector setting formed exactly the record's K_T for its learning seed."""
+    from analysis.claims.contexts import detected_contexts
+    from analysis.detection import compose_env_defaults
+    from analysis.results_read import PUBLISHED
+
+    found = detected_contexts(compose_env_defaults(list(DEFAULTS)))
+    runs = pd.read_csv(PUBLISHED / "runs.csv")
+    runs = runs[
+        (runs["method"] == "dacorl")
+        & (runs["head_init"] == "nearest_head")
+        & (runs["tasks_seed"] == 0)
+        & (runs["num_tasks"] == 50)
+        & runs["env"].isin(list(found))
+    ]
+    checked = 0
+    for _, r in runs.iterrows():
+        if not math.isclose(r["sigma"], _record_sigma(r["env"]), rel_tol=1e-5):
+            continue  # made at an earlier detector setting
+        assert int(r["num_contexts"]) == found[r["env"]][int(r["seed"])], r["path"]
+        checked += 1
+    assert checked >= 6  # the paper-protocol runs of Types I-III published by 2026-12-16
+
+
+def _record_sigma(env):
+    return next(r["sigma"] for r in _published_record() if r["env"] == env)
