@@ -5,7 +5,11 @@
 # while the other lane has a queue. Start one lane per core:
 #   COMMIT=<sha> bash launch/campaign_lanes.sh &   COMMIT=<sha> bash launch/campaign_lanes.sh &
 # KINDS=table1,table2,fig7 (default: all) restricts a lane to some of the list, so that one
-# part may run at another commit. WAIT=<pid> first waits for that process to end. Touch
+# part may run at another commit. UNTIL=<kind> ends the lane where the list first reaches a job
+# of that kind (every job before it is then finished or another lane's), so that the rest may
+# follow at another commit: e.g. UNTIL=table2 for the navigation lanes, then KINDS=table2 lanes
+# at a later commit started with WAIT=<pid of a navigation lane>. WAIT=<pid> first waits for
+# that process to end. Touch
 # $ROOT/STOP to end the lanes after their current runs; SIGTERM a run to checkpoint it (exit
 # 75), which also ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
 set -uo pipefail
@@ -31,6 +35,10 @@ jobs() {
 
 KINDS=${KINDS:-table1,table2,fig7}  # the kinds of job this lane takes
 while read -r kind env x seed; do
+    if [ "$kind" = "${UNTIL:-}" ]; then
+        echo "$(date +%T) reached the first $kind job: this lane ends (UNTIL=$UNTIL)"
+        exit 0
+    fi
     [[ ",$KINDS," == *",$kind,"* ]] || continue
     case $kind in
         table1) exp=table1_navigation; key=method ;;

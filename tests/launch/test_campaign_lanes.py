@@ -132,6 +132,17 @@ def test_a_lane_can_take_one_kind_of_job_only(campaign):
     assert runs == [("halfcheetah", m, "0") for m in ("dacorl", "oracle", "naive", "llirl")]
 
 
+def test_a_lane_can_end_where_the_list_reaches_a_kind(campaign):
+    """UNTIL=table2: Table I seeds 0-2 and nothing after; the HalfCheetah lanes take over."""
+    env, tmp, _ = campaign
+    subprocess.run(["bash", str(LANES)], env=dict(env, UNTIL="table2"), timeout=120, check=True)
+    runs = [c[:3] for c in _calls(tmp)]
+    assert len(runs) == len(set(runs)) == 54 and {int(r[2]) for r in runs} == {0, 1, 2}
+    assert {r[1] for r in runs} == {"naive", "crlunsup_ewc", "cdkd", "llirl", "dacorl", "oracle"}
+    subprocess.run(["bash", str(LANES)], env=dict(env, KINDS="table2"), timeout=60, check=True)
+    assert [c[0] for c in _calls(tmp)[54:]] == ["halfcheetah"] * 4
+
+
 def test_a_commit_off_main_is_refused_before_any_run(campaign):
     env, tmp, _ = campaign
     r = subprocess.run(
