@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from analysis.reward_scale import default_dynamics, reference_returns
+from analysis.reward_scale import default_dynamics, reference_returns, straight_walks
 
 
 @pytest.fixture(scope="module")
 def type1():
-    dyn, horizon = default_dynamics(1, 0)
+    dyn, horizon, _ = default_dynamics(1, 0)
     assert horizon == 100 and (dyn.start == 0).all()
     return reference_returns(1, 0), np.linalg.norm(dyn.goals, axis=1)
 
@@ -34,3 +34,19 @@ def test_the_blocked_walk_on_type2_is_worse_than_walking_free():
     assert r["still", "plain"] == pytest.approx(-100 * np.sqrt(2))
     assert r["still", "squared"] == pytest.approx(-200)
     assert r["straight", "plain"] < -15  # free, the diagonal walk would return about -6.4
+
+
+def test_straight_walks_stop_where_a_puddle_blocks_and_reach_free_goals():
+    got, free, labels = straight_walks(2, 0)
+    assert len(got) == len(labels) == 50
+    full = np.sqrt(2)  # (-0.5, -0.5) to (0.5, 0.5)
+    assert free.any() and (got[free] > full - 0.02).all()  # a free walk reaches the goal box
+    assert (got[~free] < full - 0.1).all() and (~free).any()  # others stop part of the way
+    dyn, _, _ = default_dynamics(2, 0)
+    # a blocked walk ends next to a puddle: one more straight step would enter it (on Type II
+    # the walk stays on the diagonal, the per-axis clip cutting both components alike)
+    unit = (dyn.goals - dyn.start) / full
+    stop = dyn.start + unit * got[:, None]
+    ahead = stop + np.clip(dyn.goals - stop, -0.1, 0.1)
+    d = np.linalg.norm(ahead[:, None, :] - dyn.centres, axis=2)
+    assert ((d <= np.array([0.1, 0.15, 0.2])).any(axis=1) | free).all()
