@@ -14,6 +14,9 @@ class CRPContextDetector:
     Contexts have centroids ``mu_k`` and counts ``m_k``; one shared, fixed ``sigma``.
     """
 
+    #: the posterior's last entry is the option of a new context (the first task's only one)
+    posterior_has_new = True
+
     def __init__(self, alpha: float, sigma: float):
         if alpha < 0:
             raise ValueError(f"context.alpha must be >= 0 (got {alpha})")

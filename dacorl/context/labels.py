@@ -16,6 +16,8 @@ class OracleContexts:
     nearest-head initialisation and the choice of head for a label not seen yet.
     """
 
+    posterior_has_new = False  # one-hot over the existing contexts
+
     def __init__(self):
         self._index: dict[int, int] = {}
         self._sum: list[np.ndarray] = []
@@ -60,6 +62,7 @@ class SingleContext:
 
     centroids = np.zeros((1, 0))
     last_posterior = np.ones(1)
+    posterior_has_new = False
 
     def __init__(self):
         self._m = 0.0

@@ -22,6 +22,8 @@ class SequentialKMeans:
     source.
     """
 
+    posterior_has_new = False  # one-hot over the existing contexts
+
     def __init__(self, k: int):
         if k < 1:
             raise ValueError(f"method.num_contexts must be >= 1 (got {k})")

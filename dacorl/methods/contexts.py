@@ -103,6 +103,7 @@ class FeatureContexts(ContextModel):
         return {
             "num_contexts": c.num_contexts,
             "posterior": np.asarray(c.last_posterior).tolist(),
+            "posterior_new": bool(getattr(c, "posterior_has_new", True)),
             "counts": c.counts.tolist(),
             "centroids": c.centroids.tolist(),
         }
@@ -290,6 +291,7 @@ class EnvModelContexts(ContextModel):
             "num_contexts": self.num_contexts,
             "counts": [] if self.library is None else list(self.library.counts),
             "posterior": last.get("posterior", []),
+            "posterior_new": True,  # the K clusters and a new one (the first task: the new)
             "log_likelihood": last.get("log_likelihood", []),
         }
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 
-#: topic -> JSON schema of its records; documented in the README.
+#: topic -> JSON schema of its records; documented in docs/record.md.
 TOPICS: dict[str, dict] = {
     "/train": {
         "title": "one policy iteration",
@@ -22,6 +22,10 @@ TOPICS: dict[str, dict] = {
             "loss_distill": {"type": "number"},
             "loss_ewc": {"type": "number"},
             "reward_diff": {"type": "number"},
+            "approx_kl": {"type": "number"},
+            "clip_fraction": {"type": "number"},
+            "entropy": {"type": "number"},
+            "baseline_explained_variance": {"type": "number"},
             "wall_time_s": {"type": "number"},
         },
     },
@@ -48,6 +52,7 @@ TOPICS: dict[str, dict] = {
             "new_context": {"type": "boolean"},
             "num_contexts": {"type": "integer"},
             "posterior": {"type": "array", "items": {"type": "number"}},
+            "posterior_new": {"type": "boolean"},
             "counts": {"type": "array", "items": {"type": "number"}},
             "centroids": {"type": "array", "items": {"type": "array"}},
             "feature": {"type": "array", "items": {"type": "number"}},

@@ -46,15 +46,20 @@ class Contexts:
             if len(self.truth) == len(self.assigned):
                 log("context/ari", rr.Scalars(adjusted_rand_index(self.truth, self.assigned)))
         if r.get("posterior"):
-            self._posterior(np.asarray(r["posterior"], dtype=float), z)
+            # records before posterior_new: every posterior offered a new context
+            self._posterior(
+                np.asarray(r["posterior"], dtype=float), z, r.get("posterior_new", True)
+            )
         self._legend()
         self._map(r, p, z)
 
-    def _posterior(self, post: np.ndarray, z: int) -> None:
-        """Bars c0..c{n-2} and "new" (the CRP's option of a new context), the chosen one
-        marked; a scale line at 0 and at 1."""
+    def _posterior(self, post: np.ndarray, z: int, offers_new: bool = True) -> None:
+        """Bars c0..c{n-2} and "new" (the option of a new context: CRP, LLIRL), or c0..c{n-1}
+        (a one-hot over the existing contexts: Oracle, CDKD), the chosen one marked; a scale
+        line at 0 and at 1."""
         n = len(post)
-        names = [f"c{i}" for i in range(n - 1)] + ["new"]
+        k = n - 1 if offers_new else n  # the existing contexts
+        names = [f"c{i}" for i in range(k)] + ["new"] * (n - k)
         # a value only where there is one to read: seven bars share a small view
         labels = [
             f"{c}: {v:.2f}" if v >= 0.005 or i == z else c
@@ -62,7 +67,7 @@ class Contexts:
         ]
         if 0 <= z < n:  # a new context is numbered K_before: the last bar
             labels[z] += " (chosen)"
-        colours = [context_colour(i) for i in range(n - 1)] + [NEW_COLOUR]
+        colours = [context_colour(i) for i in range(k)] + [NEW_COLOUR] * (n - k)
         strips, cols = bars(post)
         self.rec.log(
             "context/posterior/bars",

@@ -138,6 +138,12 @@ def test_context_state_reports_the_detector():
     assert s["counts"] == [1.0, 1.0]
     assert np.allclose(s["posterior"], m.contexts.model.last_posterior)
     assert len(s["posterior"]) == 2  # over the context kept and the new one
+    assert s["posterior_new"] is True  # the viewer labels the last bar "new"
+    o = make(OracleContexts())
+    o.start_period(0, expl([CENTRES[0]]), 0)
+    o.start_period(1, expl([CENTRES[1]]), 1)
+    assert o.context_state()["posterior"] == [0.0, 1.0]  # one-hot over the existing two
+    assert o.context_state()["posterior_new"] is False
 
 
 def test_oracle_selection_refuses_features_and_labels_of_different_lengths():

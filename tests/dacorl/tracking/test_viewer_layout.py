@@ -138,6 +138,16 @@ def test_contexts_named_and_coloured_once(small_run):
     assert sum("(chosen)" in s for s in labels) == 1
 
 
+def test_a_one_hot_posterior_has_no_new_bar(tmp_path):
+    """Oracle and CDKD log a one-hot over the existing contexts (posterior_new false): every
+    bar is a context, the last one too."""
+    hot = {"period": 5, "context": 2, "new_context": False, "num_contexts": 3,
+           "posterior": [0.0, 0.0, 1.0], "posterior_new": False, "counts": [2, 2, 2]}  # fmt: skip
+    _write(tmp_path / "run.rrd", extra=[("/period", hot)])
+    labels = _latest(_chunks(tmp_path / "run.rrd")["/context/posterior/labels"], "Points2D:labels")
+    assert labels == ["c0", "c1", "c2: 1.00 (chosen)"]
+
+
 def test_heatmaps_hold_every_test(small_run):
     path, records = small_run
     tests = [r for t, r in records if t == "/test"]
