@@ -12,6 +12,7 @@ used, at a place that says how well its methods learnt (docs/choices.md).
 from __future__ import annotations
 
 import argparse
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from dacorl.envs.navigation import (
     NavigationFamily,
     navigation_step,
 )
-from dacorl.tasks import build_task_sequence
+from dacorl.tasks import sequence_from_config
 
 POLICIES = ("still", "straight")
 DISTANCES = ("plain", "squared")
@@ -37,16 +38,9 @@ def default_dynamics(
     cluster labels (for this report only)."""
     env = f"navigation_type{nav_type}"
     defaults = compose_env_defaults([env])[env]
-    tasks, horizon = defaults["tasks"], int(defaults["env"]["horizon"])
-    seq = build_task_sequence(
-        NavigationFamily(nav_type, horizon),
-        seed=tasks_seed,
-        num_tasks=tasks["num_tasks"],
-        cluster_sizes=list(tasks["cluster_sizes"]),
-        num_unseen=tasks["num_unseen"],
-        cluster_std=tasks["cluster_std"],
-        min_center_distance=tasks["min_center_distance"],
-    )
+    horizon = int(defaults["env"]["horizon"])
+    tasks = SimpleNamespace(**{**defaults["tasks"], "seed": tasks_seed})
+    seq = sequence_from_config(NavigationFamily(nav_type, horizon), tasks)
     return NavigationDynamics(nav_type, seq.params), horizon, seq.labels
 
 

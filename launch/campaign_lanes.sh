@@ -9,9 +9,8 @@
 # of that kind (every job before it is then finished or another lane's), so that the rest may
 # follow at another commit: e.g. UNTIL=table2 for the navigation lanes, then KINDS=table2 lanes
 # at a later commit started with WAIT=<pid of a navigation lane>. WAIT=<pid> first waits for
-# that process to end. Touch
-# $ROOT/STOP to end the lanes after their current runs; SIGTERM a run to checkpoint it (exit
-# 75), which also ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
+# that process to end. Touch $ROOT/STOP to end the lanes after their current runs; SIGTERM a run
+# to checkpoint it (exit 75), which also ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
 set -uo pipefail
 [ -n "${WAIT:-}" ] && while kill -0 "$WAIT" 2>/dev/null; do sleep 20; done
 source "$(dirname "$0")/campaign_worktree.sh"

@@ -387,14 +387,11 @@ def test_published_dacorl_runs_formed_the_detected_kt():
         & (runs["num_tasks"] == 50)
         & runs["env"].isin(list(found))
     ]
+    sigma = {r["env"]: r["sigma"] for r in _published_record()}
     checked = 0
     for _, r in runs.iterrows():
-        if not math.isclose(r["sigma"], _record_sigma(r["env"]), rel_tol=1e-5):
+        if not math.isclose(r["sigma"], sigma[r["env"]], rel_tol=1e-5):
             continue  # made at an earlier detector setting
         assert int(r["num_contexts"]) == found[r["env"]][int(r["seed"])], r["path"]
         checked += 1
     assert checked >= 6  # the paper-protocol runs of Types I-III published by 2026-12-16
-
-
-def _record_sigma(env):
-    return next(r["sigma"] for r in _published_record() if r["env"] == env)
