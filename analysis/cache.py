@@ -20,13 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.departures import OVERRIDES
 from analysis.record import ARRAY_FIELDS, SUMMARY_NAME, RunRecord, parse_run
 from analysis.schema import summary_problem
 from dacorl.tracking.reader import mcap_parts
 
-CACHE_VERSION = 4  # 2: resumed runs' part files are read; 3: a record cut after its summary
+CACHE_VERSION = 5  # 2: resumed runs' part files are read; 3: a record cut after its summary
 #  is whole; 4: plain data (a JSON index and arrays in .npz, no pickle), summaries checked
-#  against the schema, records after mid-file MCAP damage recovered
+#  against the schema, records after mid-file MCAP damage recovered; 5: the run's overrides
 CACHE_NAME = f"runs-v{CACHE_VERSION}.npz"
 _PLAIN_FIELDS = tuple(f.name for f in fields(RunRecord) if f.name not in ARRAY_FIELDS)
 
@@ -41,7 +42,11 @@ def _stamp(p: Path) -> list[int] | None:
 
 def _key(run_dir: Path) -> list:
     """What a cached record of ``run_dir`` is valid for: every file parse_run reads."""
-    return [[_stamp(p) for p in mcap_parts(run_dir)], _stamp(run_dir / SUMMARY_NAME)]
+    return [
+        [_stamp(p) for p in mcap_parts(run_dir)],
+        _stamp(run_dir / SUMMARY_NAME),
+        _stamp(run_dir / OVERRIDES),
+    ]
 
 
 def _plain(x) -> bool:

@@ -75,6 +75,20 @@ def _report(rs, ctx: Context, out: Path, extra: list[str]) -> None:
     if rs is not None and rs.broken:
         lines.append(f"{len(rs.broken)} run directory(ies) cannot be read and were left out:")
         lines += [f"  {p}: {why}" for p, why in rs.broken]
+    variants = ctx.variants()
+    if len(variants):
+        lines.append(
+            f"{len(variants)} run(s) have overrides that make them variants of their cell's "
+            "experiment, and are in no main table, Table III or Fig. 7 (studies that vary "
+            "those keys take them):"
+        )
+        lines += [f"  {r.path}: {r.departures}" for r in variants.itertuples()]
+    for cell, paths in sorted(ctx.conflicts.items()):
+        lines.append(
+            f"{cell}: {len(paths)} runs of the same seed with configs that differ; left out "
+            "of that cell (keep one of them in the runs tree):"
+        )
+        lines += [f"  {p}" for p in paths]
     if not ctx.runs.empty and ctx.runs["partial"].any():
         p = ctx.runs[ctx.runs["partial"]]
         lines.append(f"{len(p)} partial run(s), used up to what they hold (flagged with †):")

@@ -30,6 +30,8 @@ class Context:
     intervals: dict[str, dict]  # env -> seed -> K -> [lo, hi] (Table VII)
     protocol: str | None = None  # forced protocol (else the best one present per table)
     missing: dict[str, set] = field(default_factory=dict)  # command key -> values
+    #: runs left out of a cell because another run there has the same seed: (cell, paths)
+    conflicts: dict[str, list[str]] = field(default_factory=dict)
 
     def default_alpha(self, env: str) -> float | None:
         d = self.defaults.get(env)
@@ -40,11 +42,21 @@ class Context:
         return None if d is None else int(d["tasks"]["seed"])
 
     # -- run selection ---------------------------------------------------------------------
+    def variants(self) -> pd.DataFrame:
+        """Runs whose overrides take them away from their cell's experiment
+        (:mod:`analysis.departures`): in no main table, Table III or Fig. 7."""
+        r = self.runs
+        if r.empty or "departures" not in r:
+            return r.iloc[0:0]
+        return r[r["departures"].fillna("") != ""]
+
     def _base(self, envs: Iterable[str]) -> pd.DataFrame:
         r = self.runs
         if r.empty:
             return r
         r = r[r["env"].isin(list(envs))]
+        if "departures" in r:
+            r = r[r["departures"].fillna("") == ""]
         keep = []
         for _, row in r.iterrows():
             ts = self.default_tasks_seed(row["env"])
@@ -78,7 +90,8 @@ class Context:
         p = self.pick_protocol(r)
         if r.empty:
             return r, p
-        return r[(r["protocol"] == p) & r["env"].isin(list(envs))], p
+        r = r[(r["protocol"] == p) & r["env"].isin(list(envs))]
+        return self._one_per_seed(r, ["env", "method"]), p
 
     def contexts_runs(self, envs: Iterable[str]) -> tuple[pd.DataFrame, str]:
         """Table III / Fig. 9: DaCoRL with the default head init at any alpha, grouped by K_T."""
@@ -108,7 +121,21 @@ class Context:
             ]
             r = r[alpha_ok] if len(r) else r
         p = self.pick_protocol(r)
-        return (r[r["protocol"] == p] if not r.empty else r), p
+        r = r[r["protocol"] == p] if not r.empty else r
+        return self._one_per_seed(r, ["env", "head_init"]), p
+
+    def _one_per_seed(self, r: pd.DataFrame, cell: list[str]) -> pd.DataFrame:
+        """``r`` without the runs that share a cell and a seed: they differ in a setting the
+        cell does not name (a config changed without an override, or another code version),
+        so no one of them is the cell's run. Each such group is reported, never averaged."""
+        if r.empty:
+            return r
+        cols = [*cell, "protocol", "seed"]
+        same = r.duplicated(subset=cols, keep=False)
+        for key, g in r[same].groupby(cols, sort=True):
+            name = " ".join(f"{c}={v}" for c, v in zip(cols, key, strict=True))
+            self.conflicts[name] = sorted(g["path"])
+        return r[~same]
 
     # -- what is missing ---------------------------------------------------------------------
     def need_main(self, env: str, method: str, protocol: str) -> None:

@@ -20,6 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.cache import CACHE_VERSION, RunCache, _stamp
+from analysis.departures import departures
 from analysis.record import (
     MCAP_NAME,
     SUMMARY_NAME,
@@ -196,6 +197,8 @@ def _row(rec: RunRecord) -> dict:
     # the task-to-context assignment of every started period (Table III counts one run per
     # seed and assignment)
     row["assignments"] = " ".join(map(str, rec.contexts))
+    # the overrides that make it a variant of its cell's experiment (analysis/departures.py)
+    row["departures"] = departures(rec.overrides, row["method"])
     return row
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from analysis.departures import read_overrides
 from analysis.schema import summary_problem
 from dacorl.tracking.reader import join_part, mcap_parts, recover_mcap
 
@@ -50,6 +51,7 @@ class RunRecord:
     contexts: list[int] = field(default_factory=list)  # per started period
     true_contexts: list[int] = field(default_factory=list)
     num_contexts: list[int] = field(default_factory=list)  # K after each period's assignment
+    overrides: list[str] | None = None  # its command-line overrides (None: not recorded)
 
     @property
     def finished(self) -> bool:
@@ -209,4 +211,5 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
         contexts=[int(p["context"]) for p in periods],
         true_contexts=[int(p["true_context"]) for p in periods],
         num_contexts=[int(p.get("num_contexts", 1)) for p in periods],
+        overrides=read_overrides(run_dir),
     )

@@ -130,6 +130,7 @@ def _read_runs(path: Path) -> pd.DataFrame:
             "commit",
             "dirty",
             "assignments",
+            "departures",
         )
     }
     runs = pd.read_csv(path / RUNS_CSV, dtype=str_cols, keep_default_na=True)
@@ -146,6 +147,9 @@ def _read_runs(path: Path) -> pd.DataFrame:
                 for p in runs["path"]
             ]
     runs["assignments"] = runs["assignments"].fillna("")
+    # exports before 2026-12-17 lack it: their runs count as their experiments' (the next export
+    # from the run directories fills it)
+    runs["departures"] = runs["departures"].fillna("") if "departures" in runs else ""
     return runs
 
 

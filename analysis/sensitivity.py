@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from analysis.departures import only
 from analysis.detection import SELECTION_TASKS_SEED
 from analysis.select import Context
 from analysis.stats import make_cell
@@ -21,6 +22,8 @@ from analysis.stats import make_cell
 ENV = "navigation_type1"
 METHOD = "dacorl"
 DEFAULT_LAMBDA = 1.0  # the default when this study ran; kd_lambda_rule below now sets it
+#: the keys the study varies (its runs' only departures from the defaults)
+VARIED = ("context.sigma", "method.kd_lambda")
 METRICS = (("R_bar_ave", "R̄_ave"), ("forgetting", "F"), ("num_contexts", "K_T"), ("ari", "ARI"))
 
 
@@ -29,6 +32,8 @@ def sensitivity_runs(ctx: Context) -> pd.DataFrame:
     if r.empty:
         return r
     r = r[(r["env"] == ENV) & (r["method"] == METHOD) & (r["tasks_seed"] == SELECTION_TASKS_SEED)]
+    if "departures" in r:  # the study varies sigma and lambda; a run that varies more is not its
+        r = r[[only(d, VARIED) for d in r["departures"]]]
     p = ctx.pick_protocol(r)
     return r[r["protocol"] == p] if not r.empty else r
 
@@ -134,6 +139,8 @@ def kd_lambda_rule(runs: pd.DataFrame) -> tuple[str, float | None]:
         & (runs["protocol"] == "paper")
         & ~runs["partial"]
     ]
+    if "departures" in r:  # the rule's runs vary lambda only
+        r = r[[only(d, ("method.kd_lambda",)) for d in r["departures"]]]
     if r.empty:
         return "no selection runs\n", None
     table = r.pivot_table(index="kd_lambda", columns="env", values="R_bar_ave", aggfunc="mean")

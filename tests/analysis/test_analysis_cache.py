@@ -63,11 +63,11 @@ def test_a_planted_pickle_in_the_cache_is_not_loaded_and_runs_no_code(tmp_path):
 def test_the_plain_data_cache_gives_back_the_very_records(tmp_path):
     from dataclasses import fields
 
-    from analysis.cache import RunCache
+    from analysis.cache import CACHE_NAME, RunCache
 
     cache = tmp_path / "cache"
     first = load_runs(RUNS, cache_dir=cache)
-    assert (cache / "runs-v4.npz").exists() and not list(cache.glob("*.pickle"))
+    assert (cache / CACHE_NAME).exists() and not list(cache.glob("*.pickle"))
     back = RunCache(cache)
     assert len(back.entries) >= 50
     for rec in first.records:
