@@ -39,6 +39,7 @@ __all__ = [
     "HeadInitConfig",
     "PPOConfig",
     "ProtocolConfig",
+    "ReinforceConfig",
     "TasksConfig",
     "TrackingConfig",
     "VideoConfig",
@@ -65,6 +66,14 @@ class AlgoConfig:
     lr: float = 0.02
     optimizer: str = "sgd"
     max_grad_norm: float = 1.0
+
+
+@dataclass
+class ReinforceConfig(AlgoConfig):
+    # "none": the paper's (Table IX) and LLIRL's REINFORCE; "linear": a named variant that
+    # subtracts LLIRL's linear feature baseline (dacorl/algos/baseline.py) from the returns
+    baseline: str = "none"
+    baseline_ridge: float = 1e-5
 
 
 @dataclass
@@ -161,6 +170,7 @@ def register_configs() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema/env", name="env", node=EnvConfig)
     cs.store(group="schema/algo", name="algo", node=AlgoConfig)
+    cs.store(group="schema/algo", name="reinforce", node=ReinforceConfig)
     cs.store(group="schema/algo", name="ppo", node=PPOConfig)
     register_method_schemas(cs)
     cs.store(group="schema/head_init", name="head_init", node=HeadInitConfig)

@@ -15,7 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from dacorl.methods.schemas import LLIRL_TARGETS, LLIRL_VARIANTS
-from dacorl.registry import ENV_FAMILIES, HEAD_INITS, SINKS, composition_problem
+from dacorl.registry import BASELINES, ENV_FAMILIES, HEAD_INITS, SINKS, composition_problem
 
 
 class ConfigError(ValueError):
@@ -59,6 +59,8 @@ RANGES: tuple[tuple[str, Callable, str], ...] = (
     ("algo.epochs", lambda v: v >= 1, ">= 1"),
     ("algo.clip", lambda v: v > 0, "> 0"),
     ("algo.gae_lambda", lambda v: 0 <= v <= 1, "in [0, 1]"),
+    ("algo.baseline", lambda v: v in BASELINES, f"one of {', '.join(BASELINES)}"),
+    ("algo.baseline_ridge", lambda v: v > 0, "> 0"),
     ("tasks.min_center_distance", lambda v: v >= 0, ">= 0"),
     (
         "tasks.cluster_sizes",

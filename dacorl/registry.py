@@ -35,6 +35,11 @@ ENV_FAMILIES: dict[str, str] = {
     "navigation": "2-D navigation with a goal and puddles, Types I-III (REINFORCE)",
     "locomotion": "MuJoCo Hopper, HalfCheetah, Ant with a target velocity (PPO)",
 }
+#: REINFORCE's baselines (``algo.baseline``); dacorl.algos.reinforce applies them
+BASELINES: dict[str, str] = {
+    "none": "returns-to-go as they are: the paper's REINFORCE (Table IX) and LLIRL's",
+    "linear": "minus LLIRL's linear feature baseline, refitted per batch (a named variant)",
+}
 #: tracking sinks (``tracking.sinks``); dacorl.tracking builds them
 SINKS: dict[str, str] = {
     "mcap": "metrics.mcap: the run's canonical record (always written; resume reads it)",

@@ -16,6 +16,9 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# run as a script, sys.path[0] is tests/, whose dacorl/ (the tests of dacorl) would shadow the
+# package
+sys.path.insert(0, str(ROOT))
 GOLDEN = ROOT / "tests" / "golden"
 #: keys that say when, where and by which code a run ran, not what it computed
 NOT_RESULTS = ("wall_time_s", "git", "versions", "resumed_parts")

@@ -34,64 +34,11 @@ import math
 import numpy as np
 import torch
 
+from dacorl.algos.baseline import LinearFeatureBaseline, baseline_features, explained_variance
 from dacorl.algos.reinforce import ExtraLoss, flat_steps, make_optimizer
 from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
 from dacorl.state import from_plain, to_plain
-
-
-def baseline_features(obs: np.ndarray, time_scale: float = 100.0) -> np.ndarray:
-    """LLIRL's baseline features (H, B, 2 * obs_dim + 4) of observations (H, B, obs_dim)."""
-    h, b, _ = obs.shape
-    t = np.broadcast_to((np.arange(h, dtype=np.float64) / time_scale)[:, None, None], (h, b, 1))
-    return np.concatenate([obs, obs**2, t, t**2, t**3, np.ones((h, b, 1))], axis=2)
-
-
-class LinearFeatureBaseline:
-    """State-value baseline linear in :func:`baseline_features`, refitted every iteration."""
-
-    def __init__(self, ridge: float = 1e-5):
-        self.ridge = ridge
-        self.weights: np.ndarray | None = None
-
-    def fit(
-        self,
-        obs: np.ndarray,
-        returns: np.ndarray,
-        mask: np.ndarray,
-        features: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Ridge least squares ``(X^T X + ridge I) w = X^T G`` over the valid steps
-        (``features``: ``baseline_features(obs)``, if the caller has them already)."""
-        x = (baseline_features(obs) if features is None else features)[mask]
-        y = returns[mask]
-        xtx, xty = x.T @ x, x.T @ y
-        if not (np.isfinite(xtx).all() and np.isfinite(xty).all()):
-            # OpenBLAS's lstsq never returns on inf/NaN input (a hang, not an error)
-            raise FloatingPointError(
-                "PPO baseline: non-finite observations or returns (the simulation diverged)"
-            )
-        ridge = self.ridge
-        eye = np.eye(len(xtx))
-        # Raise the ridge (as LLIRL does) if the normal equations are too ill-posed to solve.
-        for _ in range(5):
-            try:
-                w = np.linalg.lstsq(xtx + ridge * eye, xty, rcond=None)[0]
-            except np.linalg.LinAlgError:
-                w = None
-            if w is not None and np.isfinite(w).all():
-                break
-            ridge *= 10
-        else:
-            w = np.zeros(len(xtx))
-        self.weights = w
-        return w
-
-    def predict(self, obs: np.ndarray, features: np.ndarray | None = None) -> np.ndarray:
-        """Values (H, B) of observations (H, B, obs_dim)."""
-        if self.weights is None:
-            return np.zeros(obs.shape[:2])
-        return (baseline_features(obs) if features is None else features) @ self.weights
 
 
 def gae(
@@ -148,9 +95,7 @@ class PPO:
         feats = baseline_features(rollout.obs)  # once, for the fit and the values
         self.baseline.fit(rollout.obs, returns, m, feats)
         values = self.baseline.predict(rollout.obs, feats) * m
-        g_valid, v_valid = returns[m], values[m]
-        var_g = g_valid.var()
-        explained = float(1.0 - (g_valid - v_valid).var() / var_g) if var_g > 0 else 0.0
+        explained = explained_variance(returns[m], values[m])
 
         # 3. advantages, normalised over the valid steps
         adv = gae(rollout.rewards, values, m, cfg.gamma, cfg.gae_lambda)[m]

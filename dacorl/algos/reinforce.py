@@ -8,8 +8,14 @@ One call to :meth:`Reinforce.update` is one policy iteration:
 3. plus the method's extra term (DaCoRL's distillation, CRL-Unsup's EWC), if any;
 4. one SGD step (lr 0.02) after clipping the gradient norm to 1.0.
 
+``algo.baseline=linear`` is a named variant, not the paper's: step 2 weights by
+``G_t - V(s_t)``, with LLIRL's linear feature baseline (the one its PPO uses,
+:mod:`dacorl.algos.baseline`) refitted on the batch first, unnormalised. It asks whether
+variance reduction changes where the faithful learner gets stuck (docs/campaign.md).
+
 Logged: ``loss_rl`` (the surrogate above), ``loss_total`` (with the extra term),
-``grad_norm`` (before clipping).
+``grad_norm`` (before clipping); with the baseline, ``baseline_explained_variance``
+(``1 - Var(G - V) / Var(G)`` of the fit).
 """
 
 from __future__ import annotations
@@ -19,7 +25,9 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from dacorl.algos.baseline import LinearFeatureBaseline, baseline_features, explained_variance
 from dacorl.policy import MultiHeadPolicy
+from dacorl.registry import BASELINES
 from dacorl.rollout import Rollout
 
 ExtraLoss = Callable[[torch.Tensor], tuple[torch.Tensor, dict]]
@@ -46,6 +54,12 @@ class Reinforce:
         self.cfg = cfg
         self.policy = policy
         self.opt = make_optimizer(cfg.optimizer, policy.parameters(), cfg.lr)
+        # refitted on every batch before it is used, so it carries no state across iterations
+        kind = getattr(cfg, "baseline", "none")
+        if kind not in BASELINES:
+            raise ValueError(f"algo.baseline must be one of: {', '.join(BASELINES)} (got {kind!r})")
+        ridge = getattr(cfg, "baseline_ridge", 1e-5)
+        self.baseline = LinearFeatureBaseline(ridge) if kind == "linear" else None
 
     def add_params(self, params) -> None:
         """Register parameters created after construction (a new head)."""
@@ -59,10 +73,18 @@ class Reinforce:
 
     def update(self, rollout: Rollout, head: int, extra_loss: ExtraLoss | None = None) -> dict:
         obs, act, m = flat_steps(rollout)
-        returns = torch.from_numpy(rollout.discounted_returns(self.cfg.gamma)[m].astype(np.float32))
+        returns = rollout.discounted_returns(self.cfg.gamma)
+        fit = {}
+        if self.baseline is not None:
+            feats = baseline_features(rollout.obs)
+            self.baseline.fit(rollout.obs, returns, m, feats)
+            values = self.baseline.predict(rollout.obs, feats) * m
+            fit["baseline_explained_variance"] = explained_variance(returns[m], values[m])
+            returns = returns - values
+        weights = torch.from_numpy(returns[m].astype(np.float32))
 
         log_prob = self.policy.log_prob(obs, act, head)
-        loss_rl = -(log_prob * returns).mean()
+        loss_rl = -(log_prob * weights).mean()
         loss, logs = loss_rl, {}
         if extra_loss is not None:
             extra, logs = extra_loss(obs)
@@ -76,5 +98,6 @@ class Reinforce:
             "loss_rl": loss_rl.item(),
             "loss_total": loss.item(),
             "grad_norm": grad_norm.item(),
+            **fit,
             **logs,
         }

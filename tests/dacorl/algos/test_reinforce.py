@@ -268,3 +268,52 @@ def test_reinforce_learns_one_navigation_task():
     first, last = np.mean(returns[:5]), np.mean(returns[-5:])
     assert last > first + 25, (first, last)
     assert last > -70
+
+
+# ---- the named variant algo.baseline=linear ----------------------------------------------------
+def test_linear_baseline_variant_weights_by_return_minus_an_independent_fit():
+    # kills: the baseline added instead of subtracted, fitted on other targets or features,
+    # applied to the default (none) algo, the explained variance not logged
+    from dacorl.config import ReinforceConfig
+
+    torch.manual_seed(0)
+    policy = MultiHeadPolicy(3, 2, hidden=16)
+    ro = make_rollout(h=9, ends=(9, 6, 8, 7, 9, 5), seed=6)
+    m, gamma, lr = ro.mask, 0.95, 0.02
+    g = returns_to_go(ro.rewards, m, gamma)
+    # the features by hand, and ridge least squares by the normal equations
+    t = np.repeat(np.arange(9)[:, None], 6, axis=1)[m] / 100.0
+    s = ro.obs[m]
+    x = np.column_stack([s, s**2, t, t**2, t**3, np.ones(len(t))])
+    w = np.linalg.solve(x.T @ x + 1e-5 * np.eye(x.shape[1]), x.T @ g[m])
+    adv = g[m] - x @ w
+
+    ref = copy.deepcopy(policy)
+    obs = torch.tensor(s, dtype=torch.float32)
+    act = torch.tensor(ro.actions[m], dtype=torch.float32)
+    loss = -(normal_log_prob(ref, obs, act, 0) * torch.tensor(adv, dtype=torch.float32)).mean()
+    grads = torch.autograd.grad(loss, list(ref.parameters()), allow_unused=True)
+    with torch.no_grad():
+        for p, gr in zip(ref.parameters(), grads, strict=True):
+            if gr is not None:
+                p -= lr * gr
+
+    variant = ReinforceConfig(name="reinforce", baseline="linear", max_grad_norm=1e9)
+    algo = Reinforce(variant, policy)
+    logs = algo.update(ro, 0)
+    assert_same_params(policy, ref, atol=1e-5)
+    assert logs["loss_rl"] == pytest.approx(loss.item(), rel=1e-4)
+    ev = 1 - np.var(adv) / np.var(g[m])
+    assert logs["baseline_explained_variance"] == pytest.approx(ev, rel=1e-6) and 0 < ev < 1
+    # the default is the paper's: no baseline, no extra log
+    assert ReinforceConfig(name="reinforce").baseline == "none"
+    assert "baseline_explained_variance" not in Reinforce(
+        ReinforceConfig(name="reinforce"), MultiHeadPolicy(3, 2, hidden=16)
+    ).update(ro, 0)
+
+
+def test_an_unknown_baseline_is_refused_with_its_allowed_values():
+    from dacorl.config import ReinforceConfig
+
+    with pytest.raises(ValueError, match="algo.baseline must be one of: none, linear"):
+        Reinforce(ReinforceConfig(name="reinforce", baseline="mean"), MultiHeadPolicy(3, 2))
