@@ -446,3 +446,16 @@ def test_the_published_ledger_gives_verdicts_only_from_paper_runs():
         if r["kind"] != "kvalue":  # K_T = the paper's K is one-sample: no b side
             assert int(r["n_b"]) >= 2, r["id"]
     assert {r["shape_protocol"] for r in rows} <= {"quick", ""}
+
+
+def test_the_diagnostic_runs_are_clean_described_and_labelled_as_variants():
+    """analysis/results_diagnostics: runs in no table, each from a clean tree and in its
+    README; the baseline run is marked a variant, so no table would ever take it."""
+    stored = REPO / "analysis" / "results_diagnostics"
+    runs = load_results(stored).runs
+    assert len(runs) >= 2 and set(runs["dirty"]) == {"false"} and not runs["partial"].any()
+    readme = (stored / "README.md").read_text()
+    assert all(f"`{p}`" in readme for p in runs["path"])
+    departures = dict(zip(runs["path"], runs["departures"], strict=True))
+    assert departures["oracle_baseline_linear_seed0"] == "algo.baseline=linear"
+    assert departures["oracle_seed0"] == ""
