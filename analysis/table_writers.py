@@ -105,7 +105,10 @@ def _markdown_notes(t: Table, ctx: Context) -> list[str]:
             "or a truncated record), used up to what they hold: " + ", ".join(partial)
         )
     if any(v is None for v in t.cells.values()):
-        notes.append("*missing*: no runs yet; the commands that fill them are in missing.txt.")
+        notes.append(
+            "*missing*: no run at the cell's settings yet; the commands that fill them are in "
+            "missing.txt."
+        )
     return notes
 
 

@@ -30,6 +30,7 @@ def _method_table(
     for (m, e), c in cells.items():
         if c is None:
             ctx.need_main(e, m, protocol)
+    notes = _sequence_notes(ctx, runs, envs) + _left_out_notes(ctx, cells, protocol)
     return Table(
         number,
         caption,
@@ -43,8 +44,30 @@ def _method_table(
         better,
         bold_top,
         metric=metric,
-        notes=_sequence_notes(ctx, runs, envs),
+        notes=notes,
     )
+
+
+def _left_out_notes(ctx: Context, cells: dict, protocol: str) -> list[str]:
+    """Say so where a missing cell's method and env have runs at this protocol that the
+    cell does not take (DaCoRL at another alpha, variants, seeds run twice): "missing" there
+    means no run at the cell's settings, not no run at all."""
+    r = ctx.runs
+    if r.empty:
+        return []
+    found: dict[str, list[str]] = {}
+    for (m, e), c in cells.items():
+        if c is None:
+            n = int(((r["method"] == m) & (r["env"] == e) & (r["protocol"] == protocol)).sum())
+            if n:
+                found.setdefault(m, []).append(f"{ENV_LABELS[e]} ({n})")
+    return [
+        f"*missing* {METHOD_LABELS[m]} on {', '.join(where)}: the runs at protocol `{protocol}` "
+        "(how many in brackets) are not at the cell's settings (another tasks.seed, head init "
+        "or alpha than the env's default, overrides, or a seed run twice) and are left out; "
+        "runs.csv lists them, missing.txt the variants and seed conflicts."
+        for m, where in found.items()
+    ]
 
 
 def _sequence_notes(ctx: Context, runs: pd.DataFrame, envs) -> list[str]:

@@ -121,3 +121,14 @@ def test_a_variant_run_is_reported_and_kept_out_of_table1(tmp_path):
     assert _dacorl_cell(out)["seeds"] == "1;2"
     missing = (out / "missing.txt").read_text()
     assert "method=dacorl protocol=smoke seed=0: 2 runs of the same seed" in missing
+
+
+def test_a_cell_missing_for_its_settings_says_its_runs_were_left_out():
+    from analysis.tables_methods import _left_out_notes
+
+    runs = _rows(("v", "navigation_type1", "dacorl", 0, "paper", "context.sigma=0.1"))
+    ctx = Context(runs=runs, defaults={}, intervals={})
+    cells = {("dacorl", "navigation_type1"): None, ("naive", "navigation_type1"): None}
+    (note,) = _left_out_notes(ctx, cells, "paper")
+    assert note.startswith("*missing* DaCoRL on Type I (1):") and "left out" in note
+    assert _left_out_notes(ctx, cells, "quick") == []  # no run at that protocol: absent
