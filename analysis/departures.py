@@ -8,8 +8,10 @@ from its config. Any other override (``context.sigma=0.1``, ``algo.lr=0.01``,
 table, Table III or Fig. 7 takes it; studies that vary a key on purpose (the sensitivity
 study: sigma and lambda) accept their own keys (:func:`only`).
 
-A run directory without ``overrides.yaml`` (made through :func:`dacorl.runner.run` directly)
-records no overrides: its config is taken as its experiment's.
+The runner keeps a copy of ``overrides.yaml`` in the MCAP's ``config`` metadata, so a run
+directory reduced to its record still says. A run made through :func:`dacorl.runner.run`
+directly, without ``launch/train.py``, records no overrides: its config is taken as its
+experiment's.
 """
 
 from __future__ import annotations
@@ -34,14 +36,19 @@ ALPHA_IN_CELL = frozenset({"dacorl"})
 SEP = " "
 
 
-def read_overrides(run_dir: Path) -> list[str] | None:
-    """The run's command-line overrides, or None if it records none. Parsed as plain YAML
-    (``yaml.safe_load``: nothing in a run directory executes code)."""
+def read_overrides(run_dir: Path, meta: dict | None = None) -> list[str] | None:
+    """The run's command-line overrides: ``.hydra/overrides.yaml``, else the copy the runner
+    keeps in the MCAP's ``config`` metadata (``overrides_yaml``; ``meta``: the MCAP's metadata),
+    else None. Parsed as plain YAML (``yaml.safe_load``: nothing in a run directory executes
+    code)."""
     f = Path(run_dir) / OVERRIDES
-    if not f.is_file():
-        return None
     try:
-        data = yaml.safe_load(f.read_text())
+        text = (
+            f.read_text()
+            if f.is_file()
+            else ((meta or {}).get("config") or {}).get("overrides_yaml")
+        )
+        data = yaml.safe_load(text) if isinstance(text, str) else None
     except (OSError, ValueError, yaml.YAMLError):
         return None
     if not isinstance(data, list):

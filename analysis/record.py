@@ -211,5 +211,5 @@ def parse_run(run_dir: Path, rel: str) -> RunRecord:
         contexts=[int(p["context"]) for p in periods],
         true_contexts=[int(p["true_context"]) for p in periods],
         num_contexts=[int(p.get("num_contexts", 1)) for p in periods],
-        overrides=read_overrides(run_dir),
+        overrides=read_overrides(run_dir, meta),
     )

@@ -106,7 +106,12 @@ def open_tracker(cfg, out_dir: Path, setup: RunSetup, st: RunState, resumed: boo
     """The run's sinks, with the run's metadata written first (config, code, tasks)."""
     seq, ipt = setup.tasks, cfg.protocol.iterations_per_task
     tracker = Tracker(make_sinks(cfg, out_dir, st.part), st.log_counts)
-    tracker.metadata("config", {"yaml": OmegaConf.to_yaml(cfg)})
+    config = {"yaml": OmegaConf.to_yaml(cfg)}
+    overrides = out_dir / ".hydra" / "overrides.yaml"
+    if overrides.is_file():  # the launch's command line (launch/train.py writes it first)
+        # as text: the MCAP alone tells which settings the command changed (analysis/departures.py)
+        config["overrides_yaml"] = overrides.read_text()
+    tracker.metadata("config", config)
     tracker.metadata("versions", versions())
     tracker.metadata("git", git_info())
     tracker.metadata(

@@ -49,10 +49,12 @@ def test_only_overrides_that_change_what_a_run_computes_are_departures():
 
 
 def test_overrides_are_read_as_plain_yaml(tmp_path):
+    meta = {"config": {"yaml": "seed: 0\n", "overrides_yaml": "- algo.lr=0.1\n"}}
+    assert read_overrides(tmp_path, meta) == ["algo.lr=0.1"]  # the MCAP's copy
     (tmp_path / ".hydra").mkdir()
     f = tmp_path / ".hydra" / "overrides.yaml"
     f.write_text("- env=hopper\n- context.sigma=0.1\n")
-    assert read_overrides(tmp_path) == ["env=hopper", "context.sigma=0.1"]
+    assert read_overrides(tmp_path, meta) == ["env=hopper", "context.sigma=0.1"]  # the file first
     f.write_text("!!python/object/apply:os.system ['touch pwned']\n")
     assert read_overrides(tmp_path) is None and not (tmp_path / "pwned").exists()
     assert read_overrides(tmp_path / "nowhere") is None
@@ -115,12 +117,11 @@ def test_a_variant_run_is_reported_and_kept_out_of_table1(tmp_path):
         "context.sigma=0.1"
     )
 
-    # without its overrides the same run is one of two seed-0 runs that differ: neither counts
-    (variant / ".hydra" / "overrides.yaml").unlink()
+    # the MCAP keeps a copy: without .hydra/ the run is still known for a variant
+    shutil.rmtree(variant / ".hydra")
     assert analysis_main(args) == 0
-    assert _dacorl_cell(out)["seeds"] == "1;2"
-    missing = (out / "missing.txt").read_text()
-    assert "method=dacorl protocol=smoke seed=0: 2 runs of the same seed" in missing
+    assert _dacorl_cell(out)["seeds"] == "0;1;2"
+    assert "variant: context.sigma=0.1" in (out / "missing.txt").read_text()
 
 
 def test_a_cell_missing_for_its_settings_says_its_runs_were_left_out():
