@@ -33,7 +33,7 @@ def sensitivity_runs(ctx: Context) -> pd.DataFrame:
         return r
     r = r[(r["env"] == ENV) & (r["method"] == METHOD) & (r["tasks_seed"] == SELECTION_TASKS_SEED)]
     if "departures" in r:  # the study varies sigma and lambda; a run that varies more is not its
-        r = r[[only(d, VARIED) for d in r["departures"]]]
+        r = r[r["departures"].map(lambda d: only(d, VARIED)).astype(bool)]
     p = ctx.pick_protocol(r)
     return r[r["protocol"] == p] if not r.empty else r
 
@@ -140,7 +140,7 @@ def kd_lambda_rule(runs: pd.DataFrame) -> tuple[str, float | None]:
         & ~runs["partial"]
     ]
     if "departures" in r:  # the rule's runs vary lambda only
-        r = r[[only(d, ("method.kd_lambda",)) for d in r["departures"]]]
+        r = r[r["departures"].map(lambda d: only(d, ("method.kd_lambda",))).astype(bool)]
     if r.empty:
         return "no selection runs\n", None
     table = r.pivot_table(index="kd_lambda", columns="env", values="R_bar_ave", aggfunc="mean")

@@ -24,7 +24,11 @@ VOLATILE = ("progress", "tracking", "resume")
 #: keys added to the config after runs were recorded without them, with the value that computes
 #: what those runs computed: a record without the key matches this value (and only this one),
 #: so a run begun at an older commit resumes unless the option is actually changed
-ADDED_KEYS: dict[str, object] = {"context.features": "mean"}
+ADDED_KEYS: dict[str, object] = {
+    "context.features": "mean",
+    "algo.baseline": "none",  # REINFORCE's, since e1fcef6 (PPO has none: absent on both sides)
+    "algo.baseline_ridge": 1e-5,
+}
 
 
 def experiment_config(cfg) -> dict:

@@ -19,6 +19,14 @@ def test_a_key_added_later_matches_its_default_only():
     assert differences(old, changed) == ["context.features: 'mean' -> 'standardized'"]
 
 
+def test_reinforce_runs_recorded_before_the_baseline_option_match_its_default():
+    old = {"algo": {"name": "reinforce", "lr": 0.02}}
+    now = {"algo": {"name": "reinforce", "lr": 0.02, "baseline": "none", "baseline_ridge": 1e-5}}
+    assert differences(old, now) == []
+    variant = {"algo": {**now["algo"], "baseline": "linear"}}
+    assert differences(old, variant) == ["algo.baseline: 'none' -> 'linear'"]
+
+
 def test_any_other_difference_is_named():
     a = {"seed": 0, "context": {"sigma": 0.25}}
     b = {"seed": 1, "context": {"sigma": 0.25, "extra": 3}}
