@@ -49,7 +49,7 @@ PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
 # long run starts so nobody is surprised by a many-hour Ant run. (env, protocol[, method]).
 EXPECTED_TIME = {
     ("hopper", "paper"): "0.8-2.2 h",
-    ("halfcheetah", "paper"): "about 1.5 h",
+    ("halfcheetah", "paper"): "2.7-3.0 h",  # measured, two runs side by side (docs/scaling.md)
     ("ant", "paper"): "3.3-5.1 h",
     ("hopper", "quick"): "about 35 min",
     ("halfcheetah", "quick"): "about 33 min",
