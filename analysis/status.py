@@ -6,7 +6,8 @@ It re-expands the sweep from the ``multirun.yaml`` Hydra wrote into the sweep di
 experiment's ``hydra.sweeper.params`` and the command-line overrides), composes each job's
 config to find its run directory, and inspects that directory. The command it prints re-runs
 the sweep with ``resume=true``: finished jobs are skipped, interrupted ones continue from their
-checkpoint, missing ones start.
+checkpoint, missing ones start. Hydra rewrites ``multirun.yaml`` at every launch; runs of
+earlier launches into the same directory are listed after it (:func:`earlier_launches`).
 """
 
 from __future__ import annotations
@@ -89,8 +90,56 @@ def _progress(run_dir: Path, iterations: int | None) -> str:
     )
 
 
+def _state(run_dir: Path, ipt: int | None) -> tuple[str, str]:
+    """A run directory's state and how far it got."""
+    if (run_dir / "summary.json").exists():
+        return _summary_state(run_dir / "summary.json")
+    if run_dir.exists():
+        newest = max((p.stat().st_mtime for p in run_dir.glob("*")), default=0)
+        state = "running" if time.time() - newest < 120 else "interrupted"
+        return state, _progress(run_dir, ipt)
+    return "missing", ""
+
+
+def earlier_launches(sweep_dir: str | Path, known: set[Path]) -> list[Job]:
+    """Run directories in ``sweep_dir`` that the last launch's ``multirun.yaml`` does not list:
+    Hydra rewrites that file at every launch, so jobs of earlier launches into the same sweep
+    directory (several ``-m`` commands, ``launch/campaign_lanes.sh``'s one-job launches) are
+    found by their ``run_identity.json`` (written when a run starts). Their overrides come from
+    their ``.hydra/overrides.yaml`` (plain YAML)."""
+    from analysis.departures import read_overrides
+    from dacorl.identity import IDENTITY
+
+    known = {p.resolve() for p in known}
+    jobs = []
+    for ident in sorted(Path(sweep_dir).rglob(IDENTITY)):
+        run_dir = ident.parent
+        if run_dir.resolve() in known:
+            continue
+        ov = [o for o in read_overrides(run_dir) or [] if not o.startswith("resume=")]
+        ipt = _iterations_per_task(run_dir)
+        jobs.append(Job(ov, run_dir, *_state(run_dir, ipt)))
+    return jobs
+
+
+def _iterations_per_task(run_dir: Path) -> int | None:
+    """The protocol's iterations per task from the run's Hydra config (plain YAML)."""
+    try:
+        cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
+        return int(cfg.protocol.iterations_per_task)
+    except Exception:  # noqa: BLE001 - progress is then given without global iterations
+        return None
+
+
+def resume_command(job: Job, sweep_dir: Path) -> str:
+    """The command that continues one job of an earlier launch into ``sweep_dir``."""
+    args = [*job.overrides, f"hydra.sweep.dir={sweep_dir}", "resume=true"]
+    return "python launch/train.py -m " + " ".join(shlex.quote(a) for a in args)
+
+
 def sweep_status(sweep_dir: str | Path) -> tuple[list[Job], str]:
-    """The jobs of the sweep in ``sweep_dir`` and the command that resumes or fills it."""
+    """The jobs of the sweep in ``sweep_dir`` (its last launch's) and the command that resumes
+    or fills it."""
     from hydra import compose, initialize_config_dir
 
     from dacorl.config import register_configs
@@ -111,15 +160,7 @@ def sweep_status(sweep_dir: str | Path) -> tuple[list[Job], str]:
             sub = OmegaConf.select(cfg, "hydra.sweep.subdir")
             run_dir = sweep_dir / str(sub)
             ipt = int(cfg.protocol.iterations_per_task)
-            if (run_dir / "summary.json").exists():
-                job = Job(ov, run_dir, *_summary_state(run_dir / "summary.json"))
-            elif run_dir.exists():
-                newest = max((p.stat().st_mtime for p in run_dir.glob("*")), default=0)
-                state = "running" if time.time() - newest < 120 else "interrupted"
-                job = Job(ov, run_dir, state, _progress(run_dir, ipt))
-            else:
-                job = Job(ov, run_dir, "missing")
-            jobs.append(job)
+            jobs.append(Job(ov, run_dir, *_state(run_dir, ipt)))
     mr = OmegaConf.load(multirun)
     args = [str(o) for o in mr.hydra.overrides.task if not str(o).startswith("resume=")]
     args += [str(o) for o in mr.hydra.overrides.hydra if not str(o).startswith("hydra.mode")]
@@ -153,4 +194,15 @@ def main(sweep_dir: str) -> int:
         print("to resume interrupted jobs and fill the missing ones:\n  " + cmd)
     else:
         print("sweep complete")
+    earlier = earlier_launches(sweep_dir, {j.run_dir for j in jobs})
+    if earlier:
+        print(
+            f"\n{len(earlier)} run(s) of earlier launches into this directory "
+            "(multirun.yaml lists the last launch's jobs only):"
+        )
+        for j in earlier:
+            print(f"{j.state:12s} {j.run_dir.relative_to(Path(sweep_dir))}  {j.progress}")
+        for j in earlier:
+            if j.state == "interrupted":
+                print("  to resume it: " + resume_command(j, Path(sweep_dir)))
     return 0
