@@ -8,6 +8,9 @@ periods, so that a run paused for tests or resumed after a stop is not charged f
 Everything is read as data (JSON, log lines, MCAP records); nothing from a run directory is
 executed.
 
+Runs not finished yet (a ``run_identity.json``, no ``summary.json``) follow in a second table:
+the periods done, the median period so far and, from it, the time left.
+
 ``--flat`` lists instead, per finished run, the *flat periods*: those whose last 100 training
 iterations all return about the same very low value (mean below -90, std below 1 on
 navigation's 100-step episodes), where the policy is stuck and no longer explores, like the
@@ -17,6 +20,7 @@ Type II tasks whose puddle blocks the straight path to the goal (docs/campaign.m
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import statistics
 from dataclasses import dataclass
@@ -46,16 +50,85 @@ def run_minutes(log: Path) -> float | None:
     """Median time between consecutive period ends in ``log``, times the number of periods."""
     if not log.is_file():
         return None
-    ends, periods = [], 0
-    for line in log.read_text(errors="replace").splitlines():
-        m = _PERIOD_LINE.search(line)
-        if m:
-            ends.append(datetime.fromisoformat(m.group(1)))
-            periods = int(m.group(3))
+    ends, periods, _ = _period_ends(log)
     gaps = [(b - a).total_seconds() for a, b in zip(ends, ends[1:], strict=False)]
     if not gaps:
         return None
     return statistics.median(gaps) * periods / 60
+
+
+def _period_ends(log: Path) -> tuple[list[datetime], int, int]:
+    """The timestamps of the period ends in ``log``, the run's number of periods and the last
+    period it finished (a resumed run may log a period twice)."""
+    ends, periods, done = [], 0, 0
+    for line in log.read_text(errors="replace").splitlines():
+        m = _PERIOD_LINE.search(line)
+        if m:
+            ends.append(datetime.fromisoformat(m.group(1)))
+            done, periods = max(done, int(m.group(2))), int(m.group(3))
+    return ends, periods, done
+
+
+@dataclass(frozen=True)
+class Unfinished:
+    path: str  # relative to the tree
+    periods_done: int
+    periods: int
+    median_period_s: float | None
+
+    @property
+    def hours_left(self) -> float | None:
+        if self.median_period_s is None:
+            return None
+        return self.median_period_s * (self.periods - self.periods_done) / 3600
+
+
+def unfinished_runs(root: Path, protocol: str | None = "paper") -> list[Unfinished]:
+    """Run directories under ``root`` that started (``run_identity.json``, plain JSON) and have
+    no ``summary.json`` yet, with how far their ``train.log`` got."""
+    from dacorl.identity import IDENTITY
+
+    out = []
+    for ident in sorted(root.rglob(IDENTITY)):
+        d = ident.parent
+        if (d / "summary.json").exists():
+            continue
+        try:
+            cfg = json.loads(ident.read_text()).get("config") or {}
+        except (OSError, ValueError):
+            continue
+        if protocol and (cfg.get("protocol") or {}).get("name") != protocol:
+            continue
+        log = d / "train.log"
+        ends, periods, done = _period_ends(log) if log.is_file() else ([], 0, 0)
+        gaps = [(b - a).total_seconds() for a, b in zip(ends, ends[1:], strict=False)]
+        num_tasks = (cfg.get("tasks") or {}).get("num_tasks")
+        out.append(
+            Unfinished(
+                str(d.relative_to(root)),
+                done,
+                periods or int(num_tasks or 0),
+                statistics.median(gaps) if gaps else None,
+            )
+        )
+    return out
+
+
+def unfinished_markdown(rows: list[Unfinished]) -> str:
+    if not rows:
+        return ""
+    out = [
+        "",
+        "Not finished (periods from train.log; time left = median period so far x periods left):",
+        "",
+        "| run | periods done | median period (s) | time left (h) |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        med = "–" if r.median_period_s is None else f"{r.median_period_s:.0f}"
+        left = "–" if r.hours_left is None else f"{r.hours_left:.1f}"
+        out.append(f"| {r.path} | {r.periods_done}/{r.periods} | {med} | {left} |")
+    return "\n".join(out) + "\n"
 
 
 def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]:
@@ -151,4 +224,5 @@ def main(argv: list[str]) -> int:
         print(flat_markdown(root, args.protocol), end="")
     else:
         print(campaign_markdown(campaign_runs(root, args.protocol)), end="")
+        print(unfinished_markdown(unfinished_runs(root, args.protocol)), end="")
     return 0

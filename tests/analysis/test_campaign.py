@@ -87,3 +87,26 @@ def test_flat_periods_are_stuck_at_a_low_value_not_merely_low(tmp_path, capsys):
     assert flat_periods(run) == [0, 3]
     assert analysis_main(["campaign", str(tmp_path), "--flat"]) == 0
     assert "| navigation_type2/oracle/seed0 | 0, 3 | 1, 3 |" in capsys.readouterr().out
+
+
+def test_unfinished_runs_show_how_far_they_got_and_the_time_left(tmp_path, capsys):
+    """A started run without summary.json: its last finished period (a resumed run logs one
+    twice) and the median period so far times the periods left; other protocols left out."""
+    from analysis.campaign import unfinished_runs
+
+    _run(tmp_path, "halfcheetah", "naive", 0, "paper", gaps_s=[200, 180, 1500, 190, 190])
+    _run(tmp_path, "halfcheetah", "llirl", 0, "quick", gaps_s=[10])
+    for method, protocol in (("naive", "paper"), ("llirl", "quick")):
+        d = tmp_path / "halfcheetah" / method / "seed0"
+        (d / "summary.json").unlink()
+        cfg = {"protocol": {"name": protocol}, "tasks": {"num_tasks": 50}}
+        (d / "run_identity.json").write_text(json.dumps({"config": cfg, "git": {}}))
+    log = tmp_path / "halfcheetah" / "naive" / "seed0" / "train.log"
+    lines = log.read_text().splitlines()
+    log.write_text("\n".join([*lines, lines[-1]]) + "\n")  # period 6 logged again on resume
+    log.write_text(log.read_text().replace("/6:", "/50:"))
+    (row,) = unfinished_runs(tmp_path)
+    assert (row.path, row.periods_done, row.periods) == ("halfcheetah/naive/seed0", 6, 50)
+    assert row.median_period_s == 190 and row.hours_left == pytest.approx(190 * 44 / 3600)
+    assert analysis_main(["campaign", str(tmp_path)]) == 0
+    assert "| halfcheetah/naive/seed0 | 6/50 | 190 | 2.3 |" in capsys.readouterr().out
