@@ -131,3 +131,28 @@ def _f(x) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return ""
     return f"{x:.6g}" if isinstance(x, float) else str(x)
+
+
+def latex_open(caption: str, label: str, colspec: str, env: str = "table") -> list[str]:
+    """A LaTeX table's lines from ``\\begin{table}`` down to its top rule."""
+    return [
+        f"\\begin{{{env}}}[!t]",
+        "\\centering",
+        f"\\caption{{{caption}}}",
+        f"\\label{{{label}}}",
+        f"\\begin{{tabular}}{{{colspec}}}",
+        "\\toprule",
+    ]
+
+
+def latex_groups(groups: list[str], width: int, corner: str, sub: str) -> list[str]:
+    """A header of column groups, ``width`` columns each: the group names over their rules,
+    then the corner and each group's column names (``sub``), then the mid rule."""
+    return [
+        " & ".join([""] + [f"\\multicolumn{{{width}}}{{c}}{{{g}}}" for g in groups]) + " \\\\",
+        " ".join(
+            f"\\cmidrule(lr){{{2 + width * i}-{1 + width * (i + 1)}}}" for i in range(len(groups))
+        ),
+        " & ".join([corner] + [sub] * len(groups)) + " \\\\",
+        "\\midrule",
+    ]

@@ -13,7 +13,7 @@ from analysis.stats import Cell
 from analysis.style import PAPER_RUNS, PROTOCOL_NOTES
 from analysis.table7_writers import _interval_csv, _interval_latex, _interval_markdown
 from analysis.table_model import ROMAN, Table
-from analysis.table_text import _bold_set, _f, _paper_text, _plain, _text
+from analysis.table_text import _bold_set, _f, _paper_text, _plain, _text, latex_groups, latex_open
 
 
 def _partial_paths(t: Table, ctx: Context) -> list[str]:
@@ -123,12 +123,7 @@ def to_latex(t: Table, ctx: Context) -> str:
         + (f" ({PROTOCOL_NOTES[t.protocol]})" if t.protocol in PROTOCOL_NOTES else "")
         + ".",
         "% Needs \\usepackage{booktabs}.",
-        "\\begin{table}[!t]",
-        "\\centering",
-        f"\\caption{{{t.caption}}}",
-        f"\\label{{{t.label}}}",
-        f"\\begin{{tabular}}{{l{'c' * n}}}",
-        "\\toprule",
+        *latex_open(t.caption, t.label, f"l{'c' * n}"),
         " & ".join([t.corner] + [lab for _, lab in t.cols]) + " \\\\",
         "\\midrule",
     ]
@@ -145,16 +140,10 @@ def to_latex(t: Table, ctx: Context) -> str:
     lines += ["\\end{table}", ""]
     # the comparison view: ours and the paper's value side by side
     lines += [
-        "\\begin{table}[!t]",
-        "\\centering",
-        f"\\caption{{{t.caption} (ours beside the paper's)}}",
-        f"\\label{{{t.label}:vs_paper}}",
-        f"\\begin{{tabular}}{{l{'cc' * n}}}",
-        "\\toprule",
-        " & ".join([""] + [f"\\multicolumn{{2}}{{c}}{{{lab}}}" for _, lab in t.cols]) + " \\\\",
-        " ".join(f"\\cmidrule(lr){{{2 + 2 * i}-{3 + 2 * i}}}" for i in range(n)),
-        " & ".join([t.corner] + ["ours & paper"] * n) + " \\\\",
-        "\\midrule",
+        *latex_open(
+            f"{t.caption} (ours beside the paper's)", f"{t.label}:vs_paper", f"l{'cc' * n}"
+        ),
+        *latex_groups([lab for _, lab in t.cols], 2, t.corner, "ours & paper"),
     ]
     for r, rl in t.rows:
         vals = []
