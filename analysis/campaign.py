@@ -20,7 +20,6 @@ Type II tasks whose puddle blocks the straight path to the goal (docs/campaign.m
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import statistics
 from dataclasses import dataclass
@@ -84,18 +83,13 @@ class Unfinished:
 
 
 def unfinished_runs(root: Path, protocol: str | None = "paper") -> list[Unfinished]:
-    """Run directories under ``root`` that started (``run_identity.json``, plain JSON) and have
-    no ``summary.json`` yet, with how far their ``train.log`` got."""
-    from dacorl.identity import IDENTITY
+    """Run directories under ``root`` that started (:func:`analysis.status.started_runs`) and
+    have no ``summary.json`` yet, with how far their ``train.log`` got."""
+    from analysis.status import started_runs
 
     out = []
-    for ident in sorted(root.rglob(IDENTITY)):
-        d = ident.parent
+    for d, cfg in started_runs(root):
         if (d / "summary.json").exists():
-            continue
-        try:
-            cfg = json.loads(ident.read_text()).get("config") or {}
-        except (OSError, ValueError):
             continue
         if protocol and (cfg.get("protocol") or {}).get("name") != protocol:
             continue

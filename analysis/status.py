@@ -101,34 +101,39 @@ def _state(run_dir: Path, ipt: int | None) -> tuple[str, str]:
     return "missing", ""
 
 
+def started_runs(root: str | Path) -> list[tuple[Path, dict]]:
+    """Every run directory under ``root`` that has started, with its config: the
+    ``run_identity.json`` a run writes when it starts, read as plain JSON (one unreadable is
+    left out)."""
+    from dacorl.identity import IDENTITY
+
+    out = []
+    for ident in sorted(Path(root).rglob(IDENTITY)):
+        try:
+            cfg = json.loads(ident.read_text()).get("config") or {}
+        except (OSError, ValueError):
+            continue
+        out.append((ident.parent, cfg))
+    return out
+
+
 def earlier_launches(sweep_dir: str | Path, known: set[Path]) -> list[Job]:
     """Run directories in ``sweep_dir`` that the last launch's ``multirun.yaml`` does not list:
     Hydra rewrites that file at every launch, so jobs of earlier launches into the same sweep
     directory (several ``-m`` commands, ``launch/campaign_lanes.sh``'s one-job launches) are
-    found by their ``run_identity.json`` (written when a run starts). Their overrides come from
-    their ``.hydra/overrides.yaml`` (plain YAML)."""
+    found by :func:`started_runs`. Their overrides come from their ``.hydra/overrides.yaml``
+    (plain YAML)."""
     from analysis.departures import read_overrides
-    from dacorl.identity import IDENTITY
 
     known = {p.resolve() for p in known}
     jobs = []
-    for ident in sorted(Path(sweep_dir).rglob(IDENTITY)):
-        run_dir = ident.parent
+    for run_dir, cfg in started_runs(sweep_dir):
         if run_dir.resolve() in known:
             continue
         ov = [o for o in read_overrides(run_dir) or [] if not o.startswith("resume=")]
-        ipt = _iterations_per_task(run_dir)
-        jobs.append(Job(ov, run_dir, *_state(run_dir, ipt)))
+        ipt = (cfg.get("protocol") or {}).get("iterations_per_task")
+        jobs.append(Job(ov, run_dir, *_state(run_dir, int(ipt) if ipt else None)))
     return jobs
-
-
-def _iterations_per_task(run_dir: Path) -> int | None:
-    """The protocol's iterations per task from the run's Hydra config (plain YAML)."""
-    try:
-        cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
-        return int(cfg.protocol.iterations_per_task)
-    except Exception:  # noqa: BLE001 - progress is then given without global iterations
-        return None
 
 
 def resume_command(job: Job, sweep_dir: Path) -> str:
