@@ -71,7 +71,8 @@ def _seeds(seeds) -> str:
 
 
 def _tasks(ctx: Context, runs: pd.DataFrame, envs) -> str:
-    """How many tasks the runs trained on, per env where it is not the default."""
+    """Which task sequence the runs trained on (tasks.seed) and how many of its tasks, once
+    where every env agrees, else per env."""
     parts = []
     for e in envs:
         r = runs[runs["env"] == e] if not runs.empty else runs
@@ -83,6 +84,9 @@ def _tasks(ctx: Context, runs: pd.DataFrame, envs) -> str:
         txt = "/".join(map(str, ts)) + " tasks"
         if full is not None and ts != [full]:
             txt = f"the first {'/'.join(map(str, ts))} of {full} tasks"
+        seqs = sorted({int(x) for x in r["tasks_seed"] if pd.notna(x)})
+        if seqs:
+            txt = f"tasks.seed {'/'.join(map(str, seqs))}, {txt}"
         parts.append((ENV_LABELS[e], txt))
     if not parts:
         return "no runs"

@@ -419,4 +419,5 @@ def test_figures_are_written(tmp_path, cache_dir):
         if name not in ("fig5", "fig6"):  # the fixtures have no MuJoCo runs: "no runs"
             assert "n=" in line and "seed" in line, name
     assert "no runs" in next(x for x in captions.splitlines() if x.startswith("- **fig5**"))
-    assert "the first 3 of 50 tasks" in captions  # the fixtures run 3 of the 50
+    # the fixtures run 3 of the 50 tasks of tasks.seed 0
+    assert "protocol smoke; tasks.seed 0, the first 3 of 50 tasks;" in captions
