@@ -10,8 +10,14 @@
 # follow at another commit: e.g. UNTIL=table2 for the navigation lanes, then KINDS=table2 lanes
 # at a later commit started with WAIT=<pid of a navigation lane>. WAIT=<pid> first waits for
 # that process to end. Touch $ROOT/STOP to end the lanes after their current runs; SIGTERM a run
-# to checkpoint it (exit 75), which also ends its lane. Same worktree discipline as launch/campaign.sh; same order of work.
+# to checkpoint it (exit 75), which also ends its lane. PUBLISHED=<a results directory's
+# runs.csv> also skips the runs finished and published there, so that a machine whose out/ is
+# gone (runs are not kept between machines) goes on where the published campaign stands. Same
+# worktree discipline as launch/campaign.sh; same order of work.
 set -uo pipefail
+if [ -n "${PUBLISHED:-}" ] && [ ! -f "$PUBLISHED" ]; then
+    echo "$(basename "$0"): PUBLISHED=$PUBLISHED is not a file (a results directory's runs.csv)" >&2; exit 2
+fi
 [ -n "${WAIT:-}" ] && while kill -0 "$WAIT" 2>/dev/null; do sleep 20; done
 source "$(dirname "$0")/campaign_worktree.sh"
 CLAIMS=$ROOT/claims
@@ -33,6 +39,10 @@ jobs() {
 }
 
 KINDS=${KINDS:-table1,table2,fig7}  # the kinds of job this lane takes
+# a run published complete in $PUBLISHED (its path is runs.csv's first column)
+published() {
+    [ -n "${PUBLISHED:-}" ] && grep -q "^$1,.*,complete," "$PUBLISHED"
+}
 while read -r kind env x seed; do
     if [ "$kind" = "${UNTIL:-}" ]; then
         echo "$(date +%T) reached the first $kind job: this lane ends (UNTIL=$UNTIL)"
@@ -46,6 +56,7 @@ while read -r kind env x seed; do
     esac
     dir=$OUT/$exp/paper/$env/$x/seed$seed
     [ -f "$dir/summary.json" ] && continue
+    published "$exp/paper/$env/$x/seed$seed" && continue
     # The claim is a flock on a file, held while the run runs: the kernel drops it when its
     # holder dies, so a lane killed mid-run leaves no stale claim (its run, if it survives
     # the lane, inherits the descriptor and keeps the claim until it ends).

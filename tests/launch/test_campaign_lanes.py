@@ -149,3 +149,30 @@ def test_a_commit_off_main_is_refused_before_any_run(campaign):
         ["bash", str(LANES)], env=dict(env, COMMIT="0" * 40), capture_output=True, text=True
     )
     assert r.returncode == 2 and "is not on main" in r.stderr and not _calls(tmp)
+
+
+def test_runs_published_complete_are_skipped_when_asked(campaign):
+    """A fresh machine has no out/: PUBLISHED=<runs.csv> skips the runs published complete there
+    (and only those: a partial one is made again), and a missing file stops before any run."""
+    env, tmp, _ = campaign
+    csv = tmp / "runs.csv"
+    csv.write_text(
+        "path,env,status,commit\n"
+        "table1_navigation/paper/navigation_type1/naive/seed0,navigation_type1,complete,abc\n"
+        "table1_navigation/paper/navigation_type1/cdkd/seed0,navigation_type1,partial,abc\n"
+        "fig7_head_init/quick/navigation_type1/random/seed0,navigation_type1,complete,abc\n"
+    )
+    subprocess.run(["bash", str(LANES)], env=dict(env, PUBLISHED=str(csv)), timeout=120)
+    runs = [c[:3] for c in _calls(tmp)]
+    assert len(runs) == 123 and ("navigation_type1", "naive", "0") not in runs
+    assert ("navigation_type1", "cdkd", "0") in runs  # partial: made again
+    assert ("navigation_type1", "random", "0") in runs  # a quick run is not a paper one
+    (tmp / "calls.log").unlink()
+    bad = subprocess.run(
+        ["bash", str(LANES)],
+        env=dict(env, PUBLISHED=str(tmp / "nope.csv")),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bad.returncode == 2 and "PUBLISHED=" in bad.stderr and not _calls(tmp)
