@@ -54,9 +54,10 @@ while read -r kind env x seed; do
         table2) exp=table2_mujoco; key=method ;;
         *) exp=fig7_head_init; key=head_init ;;
     esac
-    dir=$OUT/$exp/paper/$env/$x/seed$seed
+    run=$exp/paper/$env/$x/seed$seed  # its path under OUT, as runs.csv names it
+    dir=$OUT/$run
     [ -f "$dir/summary.json" ] && continue
-    published "$exp/paper/$env/$x/seed$seed" && continue
+    published "$run" && continue
     # The claim is a flock on a file, held while the run runs: the kernel drops it when its
     # holder dies, so a lane killed mid-run leaves no stale claim (its run, if it survives
     # the lane, inherits the descriptor and keeps the claim until it ends).
