@@ -29,8 +29,27 @@ def git_info() -> dict[str, str]:
         return {"commit": "unknown", "dirty": "unknown"}
 
 
+def cpu() -> dict[str, str]:
+    """The CPU's model and the SIMD level torch's kernels use on it.
+
+    Float32 results are bit-identical only on one kind of CPU (vector widths change summation
+    orders), so a run and a golden summary say which kind computed them.
+    """
+    model = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import torch  # late: provenance is read by tools that do not train
+
+    return {"cpu": model, "cpu_capability": torch.backends.cpu.get_cpu_capability()}
+
+
 def versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "host": platform.node()}
+    out = {"python": platform.python_version(), "host": platform.node(), **cpu()}
     for p in PACKAGES:
         try:
             out[p] = importlib_metadata.version(p)

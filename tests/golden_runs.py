@@ -4,8 +4,18 @@ A published campaign's runs stay valid while these summaries, minus timing and p
 keys, are byte-identical; a change that alters one means re-running that method's runs at
 the new commit (analysis/REPORT.md says which commit each table's runs came from).
 
+Float32 results are bit-identical only on one kind of CPU, so each kind has its own set,
+``tests/golden/<kind>/`` with a ``platform.json`` saying where it was recorded. A case passes
+when its summary equals the case's file in one of the sets: a change of code changes every
+kind's summary, so it still fails; a new kind of CPU fails until its set is recorded.
+
     .venv/bin/python tests/golden_runs.py            # compare, print the cases that differ
-    .venv/bin/python tests/golden_runs.py --write    # rewrite tests/golden/*.json (on purpose)
+    .venv/bin/python tests/golden_runs.py --write    # results changed on purpose: record
+    .venv/bin/python tests/golden_runs.py --add-cpu  # results unchanged, a new kind of CPU
+
+``--write`` of a case removes that case from the other kinds' sets: they are stale until
+someone records them on their CPU. ``--add-cpu`` keeps them; use it only at a commit whose
+summaries match a recorded set on another CPU (CI's last green commit, say).
 """
 
 from __future__ import annotations
@@ -20,6 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # package
 sys.path.insert(0, str(ROOT))
 GOLDEN = ROOT / "tests" / "golden"
+PLATFORM_FILE = "platform.json"
 #: keys that say when, where and by which code a run ran, not what it computed
 NOT_RESULTS = ("wall_time_s", "git", "versions", "resumed_parts")
 SMOKE = ("protocol=smoke", "tracking.rerun=false", "progress=false")
@@ -41,6 +52,50 @@ RESUMED = (
     "navigation_type1-llirl",
     "hopper-dacorl",
 )
+
+
+def platform_kind() -> tuple[str, dict[str, str]]:
+    """This CPU's set name (model and torch's SIMD level, e.g. ``amd-epyc-avx2``) and its
+    description."""
+    import re
+
+    from dacorl.provenance import cpu
+
+    info = cpu()
+    name = re.sub(r"[^a-z0-9]+", "-", f"{info['cpu']} {info['cpu_capability']}".lower())
+    return name.strip("-"), info
+
+
+def golden_texts(name: str) -> dict[str, str]:
+    """Case ``name``'s recorded results text, by CPU kind."""
+    return {
+        d.name: (d / f"{name}.json").read_text()
+        for d in sorted(GOLDEN.iterdir())
+        if (d / PLATFORM_FILE).is_file() and (d / f"{name}.json").is_file()
+    }
+
+
+def matching_kind(name: str, text: str) -> str | None:
+    """The CPU kind whose recorded summary of case ``name`` is ``text``, if one is."""
+    return next((k for k, g in golden_texts(name).items() if g == text), None)
+
+
+def write(name: str, text: str, keep_others: bool = False) -> None:
+    """Record ``text`` as this CPU's summary of case ``name``; drop the other kinds' (stale)
+    unless ``keep_others``."""
+    import datetime
+
+    kind, info = platform_kind()
+    here = GOLDEN / kind
+    here.mkdir(parents=True, exist_ok=True)
+    if not (here / PLATFORM_FILE).exists():
+        recorded = datetime.date.today().isoformat()
+        (here / PLATFORM_FILE).write_text(json.dumps({**info, "recorded": recorded}, indent=1))
+    for other in golden_texts(name):
+        if other != kind and not keep_others:
+            (GOLDEN / other / f"{name}.json").unlink()
+            print(f"{name}: removed the {other} set's summary; record it again on that CPU")
+    (here / f"{name}.json").write_text(text)
 
 
 def compose(overrides: tuple[str, ...]):
@@ -115,15 +170,21 @@ def run_killed_then_resumed(name: str) -> str:
 
 
 def main(argv: list[str]) -> int:
-    write = "--write" in argv
+    writing, adding = "--write" in argv, "--add-cpu" in argv
     names = [a for a in argv if not a.startswith("--")] or list(CASES)
+    unknown = sorted(set(names) - set(CASES))
+    if unknown:
+        print(f"unknown case(s) {', '.join(unknown)}; cases are: {', '.join(sorted(CASES))}")
+        return 2
     differ = []
     for name in names:
-        text, file = run_case(name), GOLDEN / f"{name}.json"
-        if write:
-            file.write_text(text)
-        elif not file.exists() or file.read_text() != text:
+        text = run_case(name)
+        if writing or adding:
+            write(name, text, keep_others=adding)
+        elif (kind := matching_kind(name, text)) is None:
             differ.append(name)
+        else:
+            print(f"{name}: identical to the {kind} set")
         if name in RESUMED and run_killed_then_resumed(name) != text:
             differ.append(name + " (killed and resumed)")
     print("differ: " + ", ".join(differ) if differ else f"{len(names)} golden cases identical")
