@@ -142,11 +142,12 @@ def test_resume_with_another_config_is_refused_naming_the_keys(tmp_path, run_tra
     assert out.returncode == 2 and "Traceback" not in out.stderr
     line = next(x for x in out.stderr.splitlines() if x.startswith("Error:"))
     assert "differs from the run" in line and key in line
-    # nothing of the interrupted run changed but Hydra's own files
+    # nothing of the interrupted run changed but Hydra's own files and the lock, which holds
+    # the pid of its last holder (the refused process took it: one more digit, one more byte)
     after = sorted((p.name, p.stat().st_size) for p in d.iterdir())
-    assert [x for x in after if x[0] not in (".hydra", "train.log")] == [
-        x for x in before if x[0] not in (".hydra", "train.log")
-    ]
+    ours = (".hydra", "train.log", ".lock")
+    assert [x for x in after if x[0] not in ours] == [x for x in before if x[0] not in ours]
+    assert (d / ".lock").is_file()
 
 
 def test_a_fresh_start_drops_part_files_of_an_earlier_attempt(tmp_path, reference, run_train):
