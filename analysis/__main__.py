@@ -3,7 +3,7 @@
 ``python -m analysis compare RUNS [-o FILE] [--spawn]``, ``python -m analysis features
 [--envs ...] [--out DIR] [--cache DIR]`` (the blind choice of ``context.features``),
 ``python -m analysis shifts [DIR] [--protocol P]`` (where CRL-Unsup's detector fires),
-``python -m analysis campaign [DIR]`` (the campaign's per-run status table),
+``python -m analysis campaign [DIR] [--merge DOC]`` (the campaign's per-run status table),
 ``python -m analysis reward-scale`` (navigation returns under plain and squared distance)."""
 
 from __future__ import annotations

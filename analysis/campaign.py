@@ -11,6 +11,10 @@ executed.
 Runs not finished yet (a ``run_identity.json``, no ``summary.json``) follow in a second table:
 the periods done, the median period so far and, from it, the time left.
 
+``--merge DOC`` adds the finished runs to the per-run table in DOC (docs/campaign.md) instead
+of printing it: the seeds it lacks, each row's seeds in order; a run the table holds already
+must agree with it, or nothing is written.
+
 ``--flat`` lists instead, per finished run, the *flat periods*: those whose last 100 training
 iterations all return about the same very low value (mean below -90, std below 1 on
 navigation's 100-step episodes), where the policy is stuck and no longer explores, like the
@@ -28,6 +32,7 @@ from pathlib import Path
 
 from analysis.load import finished_summaries, train_records
 from analysis.style import ENVS, METHOD_LABELS, METHODS
+from dacorl.files import write_atomic
 
 #: a period's end in train.log: "[2026-12-16 18:24:44,001][dacorl][INFO] - period 1/50: ..."
 _PERIOD_LINE = re.compile(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),\d+\].* period (\d+)/(\d+):")
@@ -150,36 +155,100 @@ def _order(key: tuple[str, str]) -> tuple[int, int, str, str]:
     return e, m, env, method
 
 
-def campaign_markdown(rows: list[RunStatus]) -> str:
-    cells: dict[tuple[str, str], list[RunStatus]] = {}
-    for r in rows:
-        cells.setdefault((r.env, r.method), []).append(r)
+#: the per-run table's header (docs/campaign.md's "Status" holds one, which ``--merge`` extends)
+HEADER = (
+    "| env | method | seeds | R_bar_ave by seed | forgetting by seed | K_T by seed | ARI by "
+    "seed | min per run (median period x periods) |"
+)
+_LABEL_METHOD = {label: m for m, label in METHOD_LABELS.items()}
 
-    def by_seed(rs: list[RunStatus], get, fmt: str = "{:.2f}") -> str:
-        return ", ".join(fmt.format(get(r)) for r in rs)
+#: (env, method) -> seed -> the row's five values as printed (R_bar_ave, F, K_T, ARI, min)
+Cells = dict[tuple[str, str], dict[int, list[str]]]
 
-    out = [
-        "| env | method | seeds | R_bar_ave by seed | forgetting by seed | K_T by seed | ARI by "
-        "seed | min per run (median period x periods) |",
-        "|---|---|---|---|---|---|---|---|",
+
+def _values(r: RunStatus) -> list[str]:
+    minutes = "–" if r.minutes is None else f"{r.minutes:.0f}"
+    return [
+        f"{r.R_bar_ave:.2f}",
+        f"{r.forgetting:.2f}",
+        str(r.num_contexts),
+        f"{r.ari:.2f}",
+        minutes,
     ]
-    for key in sorted(cells, key=_order):
-        rs = sorted(cells[key], key=lambda r: r.seed)
-        minutes = ", ".join("–" if r.minutes is None else f"{r.minutes:.0f}" for r in rs)
-        k_t = by_seed(rs, lambda r: r.num_contexts, "{}")
-        out.append(
-            f"| {key[0]} | {METHOD_LABELS.get(key[1], key[1])} | "
-            f"{','.join(str(r.seed) for r in rs)} | {by_seed(rs, lambda r: r.R_bar_ave)} | "
-            f"{by_seed(rs, lambda r: r.forgetting)} | {k_t} | "
-            f"{by_seed(rs, lambda r: r.ari)} | {minutes} |"
-        )
+
+
+def _cells(rows: list[RunStatus]) -> Cells:
+    cells: Cells = {}
+    for r in rows:
+        cells.setdefault((r.env, r.method), {})[r.seed] = _values(r)
+    return cells
+
+
+def _table(cells: Cells) -> list[str]:
+    out = [HEADER, "|---|---|---|---|---|---|---|---|"]
+    for env, method in sorted(cells, key=_order):
+        by = cells[(env, method)]
+        seeds = sorted(by)
+        cols = [", ".join(by[s][k] for s in seeds) for k in range(5)]
+        label = METHOD_LABELS.get(method, method)
+        out.append(f"| {env} | {label} | {','.join(map(str, seeds))} | {' | '.join(cols)} |")
+    return out
+
+
+def campaign_markdown(rows: list[RunStatus]) -> str:
     timed = [r.minutes for r in rows if r.minutes is not None]
+    out = _table(_cells(rows))
     out.append("")
     out.append(
         f"{len(rows)} runs; {sum(timed) / 60:.1f} CPU-hours (median period x periods, "
         f"{len(timed)} runs with a train.log)"
     )
     return "\n".join(out) + "\n"
+
+
+def _parse_table(lines: list[str]) -> Cells:
+    cells: Cells = {}
+    for line in lines:
+        c = [x.strip() for x in line.strip().strip("|").split("|")]
+        seeds = c[2].split(",") if len(c) == 8 else []
+        cols = [v.split(", ") for v in c[3:]]
+        if not seeds or any(len(v) != len(seeds) for v in cols):
+            raise ValueError(f"a row of the per-run table does not parse: {line}")
+        by = cells.setdefault((c[0], _LABEL_METHOD.get(c[1], c[1])), {})
+        for j, s in enumerate(seeds):
+            by[int(s)] = [v[j] for v in cols]
+    return cells
+
+
+def merge_status(doc: str, rows: list[RunStatus]) -> tuple[str, list[str]]:
+    """``doc`` with the runs of ``rows`` added to its per-run table (the one under
+    :data:`HEADER`), each row's seeds in order, rows in the fixed order; and the runs added
+    (``env method seedN``). A run the table holds already must agree with it on R_bar_ave,
+    forgetting, K_T and ARI as printed (else ValueError: the table and the runs disagree)."""
+    lines = doc.split("\n")
+    try:
+        start = lines.index(HEADER)
+    except ValueError:
+        raise ValueError(
+            "no per-run table (its header line, as `analysis campaign` prints it)"
+        ) from None
+    end = start + 2
+    while end < len(lines) and lines[end].startswith("|"):
+        end += 1
+    cells = _parse_table(lines[start + 2 : end])
+    added = []
+    for key, by in _cells(rows).items():
+        have = cells.setdefault(key, {})
+        for seed, vals in sorted(by.items()):
+            if seed not in have:
+                have[seed] = vals
+                added.append(f"{key[0]} {key[1]} seed{seed}")
+            elif have[seed][:4] != vals[:4]:
+                raise ValueError(
+                    f"{key[0]} {key[1]} seed {seed}: the table has {', '.join(have[seed][:4])}, "
+                    f"the run {', '.join(vals[:4])}"
+                )
+    return "\n".join([*lines[:start], *_table(cells), *lines[end:]]), added
 
 
 def flat_periods(run_dir: Path, below: float = -90.0, spread: float = 1.0) -> list[int]:
@@ -210,11 +279,25 @@ def main(argv: list[str]) -> int:
     ap.add_argument("runs", nargs="?", default="../campaign/out", help="tree of run directories")
     ap.add_argument("--protocol", default="paper", help="only runs of this protocol (paper)")
     ap.add_argument("--flat", action="store_true", help="list each run's flat periods instead")
+    ap.add_argument(
+        "--merge",
+        metavar="DOC",
+        help="add the finished runs to DOC's per-run table instead (docs/campaign.md)",
+    )
     args = ap.parse_args(argv)
     root = Path(args.runs)
     if not root.is_dir():
         ap.error(f"runs: {root} is not a directory")
-    if args.flat:
+    if args.merge:
+        doc = Path(args.merge)
+        try:
+            text, added = merge_status(doc.read_text(), campaign_runs(root, args.protocol))
+        except (OSError, ValueError) as e:
+            ap.error(f"--merge {doc}: {e}")
+        if added:
+            write_atomic(doc, text)
+        print(f"{doc}: {len(added)} run(s) added" + "".join(f"\n  {a}" for a in added))
+    elif args.flat:
         print(flat_markdown(root, args.protocol), end="")
     else:
         print(campaign_markdown(campaign_runs(root, args.protocol)), end="")

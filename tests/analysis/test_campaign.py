@@ -110,3 +110,38 @@ def test_unfinished_runs_show_how_far_they_got_and_the_time_left(tmp_path, capsy
     assert row.median_period_s == 190 and row.hours_left == pytest.approx(190 * 44 / 3600)
     assert analysis_main(["campaign", str(tmp_path)]) == 0
     assert "| halfcheetah/naive/seed0 | 6/50 | 190 | 2.3 |" in capsys.readouterr().out
+
+
+def test_merge_adds_the_missing_seeds_in_order_and_refuses_a_disagreeing_table(tmp_path, capsys):
+    from analysis.campaign import HEADER
+
+    doc = tmp_path / "campaign.md"
+    doc.write_text(
+        "## Status\n\n"
+        f"{HEADER}\n|---|---|---|---|---|---|---|---|\n"
+        "| navigation_type1 | Naive | 0,2 | -10.00, -12.00 | 1.50, 1.50 | 4, 4 | 0.90, 0.90 "
+        "| 20, 21 |\n"
+        "| navigation_type3 | LLIRL | 0 | -30.00 | 2.00 | 5 | 0.50 | 30 |\n"
+        "\nprose after the table\n"
+    )
+    runs = tmp_path / "out"
+    _run(runs, "navigation_type1", "naive", 1, "paper", gaps_s=[60])  # between the seeds held
+    _run(runs, "navigation_type1", "naive", 2, "paper")  # held already, and it agrees
+    _run(runs, "navigation_type2", "oracle", 0, "paper")  # a row the table lacks
+    assert analysis_main(["campaign", str(runs), "--merge", str(doc)]) == 0
+    assert "2 run(s) added" in capsys.readouterr().out
+    lines = doc.read_text().splitlines()
+    assert lines[4:7] == [
+        "| navigation_type1 | Naive | 0,1,2 | -10.00, -11.00, -12.00 | 1.50, 1.50, 1.50 | 4, 4, 4 "
+        "| 0.90, 0.90, 0.90 | 20, 2, 21 |",
+        "| navigation_type2 | DaCoRL (Oracle) | 0 | -10.00 | 1.50 | 4 | 0.90 | – |",
+        "| navigation_type3 | LLIRL | 0 | -30.00 | 2.00 | 5 | 0.50 | 30 |",
+    ]
+    assert lines[-1] == "prose after the table"
+    # a run whose values differ from the table's for its seed: one line, nothing written
+    before = doc.read_text()
+    _run(runs, "navigation_type3", "llirl", 0, "paper")  # R_bar_ave -10.00, the table -30.00
+    with pytest.raises(SystemExit):
+        analysis_main(["campaign", str(runs), "--merge", str(doc)])
+    assert "navigation_type3 llirl seed 0: the table has -30.00" in capsys.readouterr().err
+    assert doc.read_text() == before
