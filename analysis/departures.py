@@ -10,8 +10,10 @@ study: sigma and lambda) accept their own keys (:func:`only`).
 
 The runner keeps a copy of ``overrides.yaml`` in the MCAP's ``config`` metadata, so a run
 directory reduced to its record still says. A run made through :func:`dacorl.runner.run`
-directly, without ``launch/train.py``, records no overrides: its config is taken as its
-experiment's.
+directly, without ``launch/train.py``, records there instead what its config changes from the
+config its group choices compose to (:mod:`dacorl.overrides`, at the run's own commit); only
+where that cannot be known (a ``name`` that is no option file) is none recorded, and its config
+taken as its experiment's.
 """
 
 from __future__ import annotations

@@ -9,10 +9,11 @@ one-line error. Value ranges that a type cannot express are checked by :func:`va
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, DictConfig
 
 from dacorl.config_checks import (
     CONTEXT_FEATURES,
@@ -30,6 +31,7 @@ __all__ = [
     "ENV_MODEL_RANGES",
     "RANGES",
     "SEED_MAX",
+    "CONF_DIR",
     "AlgoConfig",
     "Config",
     "ConfigError",
@@ -44,6 +46,7 @@ __all__ = [
     "TrackingConfig",
     "VideoConfig",
     "check_writable",
+    "compose_config",
     "register_configs",
     "validate",
 ]
@@ -175,3 +178,21 @@ def register_configs() -> None:
     register_method_schemas(cs)
     cs.store(group="schema/head_init", name="head_init", node=HeadInitConfig)
     cs.store(group="schema/protocol", name="protocol", node=ProtocolConfig)
+
+
+#: the config tree (``conf/``) that launch/train.py composes
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def compose_config(overrides: list[str]) -> DictConfig:
+    """The main config composed with ``overrides``, as ``launch/train.py`` composes it (no
+    ``hydra`` node). Raises ``RuntimeError`` if Hydra is initialised already (inside a Hydra app,
+    or another ``initialize`` context): its search path may not be this tree's."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        raise RuntimeError("Hydra is initialised already: compose from its own context")
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)

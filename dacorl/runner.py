@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import torch
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from dacorl import signals
@@ -31,6 +32,7 @@ from dacorl.config import validate
 from dacorl.files import write_atomic
 from dacorl.identity import check_commit, check_identity, write_identity
 from dacorl.loop import ContinualLoop, Interrupted, LoopSettings
+from dacorl.overrides import inferred_overrides
 from dacorl.provenance import git_info, versions
 from dacorl.run_state import RunState
 from dacorl.runlock import RunDirInUse, RunLock
@@ -108,9 +110,11 @@ def open_tracker(cfg, out_dir: Path, setup: RunSetup, st: RunState, resumed: boo
     tracker = Tracker(make_sinks(cfg, out_dir, st.part), st.log_counts)
     config = {"yaml": OmegaConf.to_yaml(cfg)}
     overrides = out_dir / ".hydra" / "overrides.yaml"
+    # as text: the MCAP alone tells which settings the command changed (analysis/departures.py)
     if overrides.is_file():  # the launch's command line (launch/train.py writes it first)
-        # as text: the MCAP alone tells which settings the command changed (analysis/departures.py)
         config["overrides_yaml"] = overrides.read_text()
+    elif (inferred := inferred_overrides(cfg)) is not None:  # a run made from Python
+        config["overrides_yaml"] = yaml.safe_dump(inferred)
     tracker.metadata("config", config)
     tracker.metadata("versions", versions())
     tracker.metadata("git", git_info())

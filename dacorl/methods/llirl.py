@@ -182,19 +182,12 @@ def main(argv: list[str] | None = None) -> None:
     prints the clustering of a run (JSON), in a few seconds instead of a run's minutes."""
     import json
     import sys
-    from pathlib import Path
 
-    from hydra import compose, initialize_config_dir
-
-    from dacorl.config import register_configs
+    from dacorl.config import compose_config
     from dacorl.threads import use_one_thread
 
     use_one_thread()
-    register_configs()
-    conf = Path(__file__).resolve().parents[2] / "conf"
-    overrides = ["method=llirl", *(sys.argv[1:] if argv is None else argv)]
-    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    cfg = compose_config(["method=llirl", *(sys.argv[1:] if argv is None else argv)])
     out = cluster_sequence(cfg)
     print(json.dumps({k: out[k] for k in ("env", "tasks_seed", "variant", "K", "ari", "counts")}))
 
