@@ -99,18 +99,9 @@ def write(name: str, text: str, keep_others: bool = False) -> None:
 
 
 def compose(overrides: tuple[str, ...]):
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    from dacorl.config import compose_config
 
-    from dacorl.config import register_configs
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = hydra_compose("config", overrides=[*SMOKE, *overrides])
-    GlobalHydra.instance().clear()
-    return cfg
+    return compose_config([*SMOKE, *overrides])
 
 
 def results_text(summary: dict) -> str:

@@ -152,12 +152,8 @@ def test_choose_alpha_takes_the_most_seeds_then_the_log_middle_of_seed_0():
 
 
 def test_table3_alphas_are_the_ones_detection_chooses_and_give_their_k(det):
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    from dacorl.config import compose_config
 
-    from dacorl.config import register_configs
-
-    register_configs()
     for env in NAVIGATION:
         exp = TABLE3_EXPERIMENT[env]
         cfg = yaml.safe_load((REPO / "conf/experiment" / f"{exp}.yaml").read_text())
@@ -182,12 +178,9 @@ def test_table3_alphas_are_the_ones_detection_chooses_and_give_their_k(det):
                 studies[s] = DetectionStudy(det["defaults"][env], int(s))
             assert studies[s].detect(float(f"{a:g}")).num_contexts == k, (env, k, a, s)
         # Hydra reads each as the float it is (3.16228e-33, 1e-05, 0 ...)
-        GlobalHydra.instance().clear()
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            for v in written:
-                c = compose("config", overrides=[f"+experiment={exp}", f"context.alpha={v}"])
-                assert isinstance(c.context.alpha, float) and c.context.alpha == float(v)
-        GlobalHydra.instance().clear()
+        for v in written:
+            c = compose_config([f"+experiment={exp}", f"context.alpha={v}"])
+            assert isinstance(c.context.alpha, float) and c.context.alpha == float(v)
 
 
 # -- the cache ----------------------------------------------------------------------------------

@@ -2,13 +2,10 @@
 divides each dimension by the std of the exploration observations seen so far, and only
 those."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
-from dacorl.config import CONTEXT_FEATURES, ConfigError, register_configs, validate
+from dacorl.config import CONTEXT_FEATURES, ConfigError, compose_config, validate
 from dacorl.context import CRPContextDetector
 from dacorl.context.features import Exploration
 from dacorl.context.standardize import (
@@ -21,8 +18,6 @@ from dacorl.methods.contexts import FeatureContexts
 from dacorl.metrics import adjusted_rand_index
 from dacorl.rollout import Rollout
 from dacorl.state import load_vars, plain_vars
-
-CONF = Path(__file__).resolve().parents[3] / "conf"
 
 
 def exploration(obs: np.ndarray, steps: np.ndarray) -> Exploration:
@@ -162,11 +157,9 @@ def test_options_and_bad_values():
     assert FEATURE_OPTIONS == CONTEXT_FEATURES and FEATURE_OPTIONS[0] == "mean"
     with pytest.raises(ValueError, match="context.features must be one of mean, standardized"):
         make_detector("zscore", 0.1, 0.1)
-    register_configs()
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        assert compose("config").context.features == "mean"
-        ok = compose("config", overrides=["env=hopper", "context.features=standardized"])
-        bad = compose("config", overrides=["context.features=zscore"])
+    assert compose_config([]).context.features == "mean"
+    ok = compose_config(["env=hopper", "context.features=standardized"])
+    bad = compose_config(["context.features=zscore"])
     validate(ok)
     with pytest.raises(
         ConfigError,

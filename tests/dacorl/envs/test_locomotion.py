@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils.env_checker import check_env
-from hydra import compose, initialize_config_dir
 
 import dacorl  # noqa: F401  (registers the gym envs)
-from dacorl.config import register_configs
+from dacorl.config import compose_config
 from dacorl.envs import make_family
 from dacorl.envs.base import AugmentedBatch
 from dacorl.envs.locomotion import ASSETS, LocomotionDynamics, LocomotionEnv, LocomotionFamily
@@ -426,9 +425,7 @@ def test_no_mujoco_log_file_in_the_working_directory(tmp_path):
 # ---- configs and end-to-end runs ------------------------------------------------------------
 @pytest.mark.parametrize("name", ENVS)
 def test_env_config_selects_ppo_and_locomotion(name):
-    register_configs()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"env={name}"])
+    cfg = compose_config([f"env={name}"])
     assert cfg.env.family == "locomotion" and cfg.env.name == name and cfg.env.nav_type == 0
     assert cfg.algo.name == "ppo" and cfg.algo.lr == 1e-3 and cfg.algo.epochs == 5
     assert cfg.algo.clip == 0.2 and cfg.algo.gae_lambda == 1.0 and cfg.algo.gamma == 0.95

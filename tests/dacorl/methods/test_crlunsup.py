@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import json
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from support import smoke_dirs
 
-from dacorl.config import register_configs
+from dacorl.config import compose_config
 from dacorl.methods import make_method as make_registered_method
 from dacorl.methods.compose import ComposedMethod
 from dacorl.methods.crlunsup import (
@@ -29,7 +26,6 @@ from dacorl.policy import MultiHeadPolicy
 from dacorl.rollout import Rollout
 from dacorl.tracking import read_mcap
 
-ROOT = Path(__file__).resolve().parents[3]
 OBS, ACT, H, B = 4, 2, 5, 4  # navigation Type I's augmented observation and action sizes
 
 
@@ -39,25 +35,19 @@ def _one_thread(one_thread):  # conftest's, for every test here
 
 
 def make_cfg(*overrides: str):
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose(
-            "config",
-            overrides=[
-                "env=navigation_type1",
-                "method=crlunsup_ewc",
-                "algo.hidden=16",
-                "method.long_window=10",
-                "method.short_window=3",
-                "method.cooldown=10",
-                "method.threshold=-3",
-                "method.lambda_ewc=0.5",
-                *overrides,
-            ],
-        )
-    GlobalHydra.instance().clear()
-    return cfg
+    return compose_config(
+        [
+            "env=navigation_type1",
+            "method=crlunsup_ewc",
+            "algo.hidden=16",
+            "method.long_window=10",
+            "method.short_window=3",
+            "method.cooldown=10",
+            "method.threshold=-3",
+            "method.lambda_ewc=0.5",
+            *overrides,
+        ]
+    )
 
 
 class CRLUnsupEWC:
@@ -370,11 +360,7 @@ def test_robust_threshold():
     "env,family", [("navigation_type2", "navigation"), ("hopper", "locomotion")]
 )
 def test_yaml_and_schema_carry_the_same_chosen_values(env, family):
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=[f"env={env}", "method=crlunsup_ewc"])
-    GlobalHydra.instance().clear()
+    cfg = compose_config([f"env={env}", "method=crlunsup_ewc"])
     schema = CRLUnsupConfig().per_family
     assert set(cfg.method.per_family) == set(schema) == {"navigation", "locomotion"}
     for fam, v in schema.items():

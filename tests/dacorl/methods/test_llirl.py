@@ -4,15 +4,13 @@ clustering of a real navigation sequence, and smoke runs through the runner."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from support import smoke_dirs
 
-from dacorl.config import register_configs
+from dacorl.config import compose_config
 from dacorl.context import explore
 from dacorl.envs.navigation import NavigationFamily
 from dacorl.methods.llirl import (
@@ -27,13 +25,9 @@ from dacorl.rollout import Rollout
 from dacorl.tasks import build_task_sequence
 from dacorl.tracking import read_mcap
 
-ROOT = Path(__file__).resolve().parents[3]
-
 
 def _cfg(*overrides: str):
-    register_configs()
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        return compose(config_name="config", overrides=["method=llirl", *overrides])
+    return compose_config(["method=llirl", *overrides])
 
 
 def _library(variant: str, n_in: int = 8, n_out: int = 2, seed: int = 1) -> ModelLibrary:

@@ -121,16 +121,9 @@ def test_frame_selection():
 def test_bad_value_stops_with_one_line(tmp_path, override, needle):
     import re
 
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    from dacorl.config import ConfigError, compose_config, validate
 
-    from dacorl.config import ConfigError, register_configs, validate
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=["env=hopper", "protocol=smoke", override])
-    GlobalHydra.instance().clear()
+    cfg = compose_config(["env=hopper", "protocol=smoke", override])
     with pytest.raises(ConfigError, match=re.escape(needle)):
         validate(cfg)
     if "quality" in override:  # and as a user sees it
