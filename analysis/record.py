@@ -22,7 +22,13 @@ import yaml
 
 from analysis.departures import read_overrides
 from analysis.schema import summary_problem
-from dacorl.tracking.reader import join_part, mcap_parts, recover_mcap
+from dacorl.tracking.reader import (
+    describe_gaps,
+    join_part,
+    mcap_parts,
+    recover_mcap,
+    resume_gaps,
+)
 
 MCAP_NAME = "metrics.mcap"
 SUMMARY_NAME = "summary.json"
@@ -119,12 +125,15 @@ def _config_from_summary(s: dict) -> dict:
 def _read_parts(run_dir: Path) -> tuple[dict, dict, bool, str | None]:
     """(records by topic, metadata, truncated, error) of metrics.mcap and, for a resumed run,
     metrics.part1.mcap, ... joined as ``read_run`` joins them. Only the last part's state
-    (truncated or not) matters: an earlier killed part is superseded."""
+    (truncated or not) matters: an earlier killed part is superseded. Parts that leave a hole
+    (an earlier part lost records its checkpoint had counted) are a :class:`BrokenRun`."""
     topics: dict[str, list[dict]] = {}
     meta: dict[str, dict] = {}
     truncated, error = False, None
     for part in mcap_parts(run_dir) if (run_dir / MCAP_NAME).exists() else []:
         p_topics, p_meta, truncated, error = _iter_mcap(part)
+        if gaps := resume_gaps({t: len(r) for t, r in topics.items()}, p_meta):
+            raise BrokenRun(f"{part.name}: {describe_gaps(gaps)}")
         topics = join_part(topics, meta, p_topics, p_meta)
     return topics, meta, truncated, error
 

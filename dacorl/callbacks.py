@@ -61,7 +61,9 @@ class RecordCallback(Callback):
 
 
 class FlushCallback(Callback):
-    """After the checkpoint: the record on disk covers at least what the checkpoint does."""
+    """Before the checkpoint, so the record on disk covers at least what the checkpoint does:
+    a run killed in between resumes from the older checkpoint and redoes work the record
+    already holds (a reader drops the repeat), never the other way round (a hole)."""
 
     def __init__(self, tracker: Tracker):
         self.tracker = tracker

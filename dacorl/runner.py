@@ -262,8 +262,8 @@ def _run_locked(cfg: DictConfig, out_dir: Path, stop: SignalCallback) -> dict:
     )
     callbacks = [
         RecordCallback(tracker),
-        CheckpointCallback(out_dir, tracker),
         FlushCallback(tracker),
+        CheckpointCallback(out_dir, tracker),
         progress,
         stop,
     ]

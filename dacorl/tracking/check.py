@@ -5,7 +5,8 @@
 One line per file, e.g. ``metrics.mcap: truncated; recovered 123 messages up to global
 iteration 40 (last test 40); footer missing; ...``. Exit status: 0 when every file is complete
 (the run finished), 1 when something is truncated but what it holds was recovered, 2 when a
-record is missing or nothing could be read.
+record is missing, nothing could be read, or a resumed run's parts leave a hole (an earlier
+part lost records that the checkpoint it resumed from had counted).
 """
 
 from __future__ import annotations
@@ -19,7 +20,15 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from dacorl.tracking.reader import McapRecovery, mcap_parts, record_parts, recover_mcap
+from dacorl.tracking.reader import (
+    McapRecovery,
+    describe_gaps,
+    mcap_parts,
+    record_parts,
+    recover_mcap,
+    resume_counts,
+    resume_gaps,
+)
 
 OK, TRUNCATED, BROKEN = 0, 1, 2
 
@@ -159,9 +168,18 @@ def check_run(run_dir: str | Path) -> tuple[int, list[str]]:
     # expected, so only the last part decides the status.
     mcaps = mcap_parts(run_dir)
     m = None
+    held: dict[str, int] = {}  # records per topic of the parts joined so far
     for i, path in enumerate(mcaps):
         m = recover_mcap(path)
         last = i == len(mcaps) - 1
+        if gaps := resume_gaps(held, m.metadata):  # a hole in the history: records are lost
+            lines.append(f"  {path.name}: {describe_gaps(gaps)}")
+            status = BROKEN
+        if "resume" in m.metadata:
+            counts = resume_counts(m.metadata)
+            held = {t: min(n, counts.get(t, 0)) for t, n in held.items()}
+        for t, recs in m.topics.items():
+            held[t] = held.get(t, 0) + len(recs)
         lines.append("  " + m.describe() + ("" if last else "; superseded by the next part"))
         if last:
             status = max(status, OK if m.complete else TRUNCATED if m.num_messages else BROKEN)

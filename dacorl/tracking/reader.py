@@ -268,9 +268,33 @@ def join_part(
     per topic at its checkpoint; records of earlier parts past those counts are dropped.
     """
     if "resume" in part_meta:
-        counts = json.loads(part_meta["resume"].get("counts", "{}"))
+        counts = resume_counts(part_meta)
+        gaps = resume_gaps({t: len(r) for t, r in topics.items()}, part_meta)
+        if gaps:
+            log.warning("%s", describe_gaps(gaps))
         topics = {t: recs[: counts.get(t, 0)] for t, recs in topics.items()}
     for t, recs in part_topics.items():
         topics.setdefault(t, []).extend(recs)
     meta.update(part_meta)
     return topics
+
+
+def resume_counts(part_meta: dict[str, dict]) -> dict[str, int]:
+    """The message counts per topic at the checkpoint a part resumed from (none: not resumed)."""
+    if "resume" not in part_meta:
+        return {}
+    return json.loads(part_meta["resume"].get("counts", "{}"))
+
+
+def resume_gaps(held: dict[str, int], part_meta: dict[str, dict]) -> dict[str, int]:
+    """Records per topic that the history so far lacks (``held``: its records per topic) but
+    the part's checkpoint had counted: lost from the earlier part's file (logged, not yet on
+    disk, when it was killed), so the joined history has a hole there."""
+    return {
+        t: n - held.get(t, 0) for t, n in resume_counts(part_meta).items() if held.get(t, 0) < n
+    }
+
+
+def describe_gaps(gaps: dict[str, int]) -> str:
+    lost = ", ".join(f"{n} of {t}" for t, n in sorted(gaps.items()))
+    return f"the parts do not join: records before the resume point are missing ({lost})"

@@ -243,3 +243,68 @@ def test_resume_refuses_a_planted_checkpoint_with_one_line_and_runs_no_code(tmp_
     from analysis.status import _progress
 
     assert "refused" in _progress(d, 20) and not marker.exists()
+
+
+# -- the record covers the checkpoint ------------------------------------------------------------
+def test_every_checkpoint_is_written_after_the_record_on_disk_covers_it(tmp_path, monkeypatch):
+    """The kill that CI once caught: a checkpoint saved before the MCAP's flush, and a SIGKILL
+    between the two, resume past records the file never got (a hole in the joined history)."""
+    import dacorl.callbacks as callbacks
+    from dacorl.config import compose_config
+    from dacorl.runner import run
+    from dacorl.tracking.reader import recover_mcap
+
+    seen = []
+    real = callbacks.save_checkpoint
+
+    def checked(out_dir, state):
+        on_disk = recover_mcap(out_dir / "metrics.mcap").topics.get("/test", [])
+        seen.append((len(on_disk), state["run"]["n_tests"]))
+        return real(out_dir, state)
+
+    monkeypatch.setattr(callbacks, "save_checkpoint", checked)
+    run(compose_config([*ARGS, "tracking.rerun=false", "progress=false"]), tmp_path / "run")
+    assert len(seen) >= 12 and seen[-1][1] == 12  # 3 tasks x 4 tests, and the stop's
+    assert all(on_disk >= n for on_disk, n in seen), seen
+
+
+def _parts(d, resume_counts: int) -> None:
+    """Two parts of a run: the first holds one test, the second resumed from a checkpoint
+    that had counted ``resume_counts`` tests."""
+    from dacorl.tracking.mcap_sink import McapSink
+
+    d.mkdir()
+    first = McapSink(d / "metrics.mcap")
+    first.log("/test", {"global_iteration": 5, "R_ave": -3.0}, 1)
+    first.close()
+    second = McapSink(d / "metrics.part1.mcap")
+    second.metadata("resume", {"part": "1", "counts": json.dumps({"/test": resume_counts})})
+    second.log("/test", {"global_iteration": 10 * resume_counts, "R_ave": -2.0}, 2)
+    second.close()
+
+
+def test_parts_that_leave_a_hole_are_broken_not_joined(tmp_path, caplog):
+    from analysis.record import BrokenRun, parse_run
+
+    hole, whole = tmp_path / "hole", tmp_path / "whole"
+    _parts(hole, 2)  # the checkpoint had counted a second test that the first file lost
+    _parts(whole, 1)
+    status, lines = check_run(hole)
+    assert status == 2
+    assert any(
+        "metrics.part1.mcap: the parts do not join" in x and "1 of /test" in x for x in lines
+    )
+    status, lines = check_run(whole)  # no summary: truncated, not broken
+    assert status == 1 and not any("do not join" in x for x in lines)
+    with pytest.raises(BrokenRun, match="1 of /test"):
+        parse_run(hole, "hole")
+    caplog.clear()
+    topics, _ = read_run(hole)  # a reader still gets what there is, and a warning
+    assert [r["R_ave"] for r in topics["/test"]] == [-3.0, -2.0]
+    assert "do not join" in caplog.text
+    caplog.clear()
+    topics, _ = read_run(whole)
+    assert [r["R_ave"] for r in topics["/test"]] == [
+        -3.0,
+        -2.0,
+    ] and "do not join" not in caplog.text
