@@ -1,10 +1,11 @@
 """The campaign's per-run status table (docs/campaign.md, "Status"):
 ``python -m analysis campaign [DIR] [--protocol paper]``.
 
-One row per (env, method) of the finished runs under DIR (a tree of run directories): the
-learning seeds, and by seed R_bar_ave, forgetting, K_T, ARI and the minutes a run takes,
-measured as the median period time (from the timestamps of ``train.log``) times the number of
-periods, so that a run paused for tests or resumed after a stop is not charged for the pause.
+One row per (env, method, and head init where it is not the default: Fig. 7's runs) of the
+finished runs under DIR (a tree of run directories): the learning seeds, and by seed
+R_bar_ave, forgetting, K_T, ARI and the minutes a run takes, measured as the median period
+time (from the timestamps of ``train.log``) times the number of periods, so that a run paused
+for tests or resumed after a stop is not charged for the pause.
 Everything is read as data (JSON, log lines, MCAP records); nothing from a run directory is
 executed.
 
@@ -31,17 +32,22 @@ from datetime import datetime
 from pathlib import Path
 
 from analysis.load import finished_summaries, train_records
-from analysis.style import ENVS, METHOD_LABELS, METHODS
+from analysis.style import DEFAULT_HEAD_INIT, ENVS, METHOD_LABELS, METHODS
 from dacorl.files import write_atomic
 
 #: a period's end in train.log: "[2026-12-16 18:24:44,001][dacorl][INFO] - period 1/50: ..."
 _PERIOD_LINE = re.compile(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),\d+\].* period (\d+)/(\d+):")
 
 
+#: a run at another head init than the default is a row of its own (Fig. 7's runs are DaCoRL's
+#: too): its method key is ``dacorl@random``, printed "DaCoRL, head init random"
+_AT, _HEAD_INIT_LABEL = "@", ", head init "
+
+
 @dataclass(frozen=True)
 class RunStatus:
     env: str
-    method: str
+    method: str  # the method, or method@head_init where the head init is not the default
     seed: int
     R_bar_ave: float
     forgetting: float
@@ -136,7 +142,7 @@ def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]
         rows.append(
             RunStatus(
                 s["env"],
-                s["method"],
+                _method_key(s["method"], s.get("head_init") or DEFAULT_HEAD_INIT),
                 int(s["seed"]),
                 float(s["R_bar_ave"]),
                 float(s["forgetting"]),
@@ -148,11 +154,27 @@ def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]
     return rows
 
 
+def _method_key(method: str, head_init: str) -> str:
+    return method if head_init == DEFAULT_HEAD_INIT else f"{method}{_AT}{head_init}"
+
+
+def _label(method_key: str) -> str:
+    method, _, head_init = method_key.partition(_AT)
+    label = METHOD_LABELS.get(method, method)
+    return f"{label}{_HEAD_INIT_LABEL}{head_init}" if head_init else label
+
+
+def _key(label: str) -> str:
+    name, _, head_init = label.partition(_HEAD_INIT_LABEL)
+    return _method_key(_LABEL_METHOD.get(name, name), head_init or DEFAULT_HEAD_INIT)
+
+
 def _order(key: tuple[str, str]) -> tuple[int, int, str, str]:
-    env, method = key
+    env, method_key = key
+    method = method_key.partition(_AT)[0]  # a head-init row follows its method's
     e = ENVS.index(env) if env in ENVS else len(ENVS)
     m = METHODS.index(method) if method in METHODS else len(METHODS)
-    return e, m, env, method
+    return e, m, env, method_key
 
 
 #: the per-run table's header (docs/campaign.md's "Status" holds one, which ``--merge`` extends)
@@ -190,8 +212,8 @@ def _table(cells: Cells) -> list[str]:
         by = cells[(env, method)]
         seeds = sorted(by)
         cols = [", ".join(by[s][k] for s in seeds) for k in range(5)]
-        label = METHOD_LABELS.get(method, method)
-        out.append(f"| {env} | {label} | {','.join(map(str, seeds))} | {' | '.join(cols)} |")
+        row = [env, _label(method), ",".join(map(str, seeds)), *cols]
+        out.append(f"| {' | '.join(row)} |")
     return out
 
 
@@ -214,7 +236,7 @@ def _parse_table(lines: list[str]) -> Cells:
         cols = [v.split(", ") for v in c[3:]]
         if not seeds or any(len(v) != len(seeds) for v in cols):
             raise ValueError(f"a row of the per-run table does not parse: {line}")
-        by = cells.setdefault((c[0], _LABEL_METHOD.get(c[1], c[1])), {})
+        by = cells.setdefault((c[0], _key(c[1])), {})
         for j, s in enumerate(seeds):
             by[int(s)] = [v[j] for v in cols]
     return cells

@@ -12,10 +12,16 @@ from analysis.__main__ import main as analysis_main
 from analysis.campaign import campaign_runs, run_minutes
 
 
-def _run(root: Path, env: str, method: str, seed: int, protocol: str, gaps_s=None) -> None:
-    d = root / env / method / f"seed{seed}"
+def _run(
+    root: Path, env: str, method: str, seed: int, protocol: str, gaps_s=None, head_init=None
+) -> None:
+    d = root / env / (head_init or method) / f"seed{seed}"  # as the Fig. 7 sweep lays them out
     d.mkdir(parents=True)
     s = dict(env=env, method=method, seed=seed, protocol=protocol, R_bar_ave=-10.0 - seed)
+    if head_init is not None:
+        s["head_init"] = head_init
+    if head_init not in (None, "nearest_head"):  # Fig. 7's other head inits
+        s["R_bar_ave"] = -40.0 - seed
     s.update(forgetting=1.5, num_contexts=4, ari=0.9)
     (d / "summary.json").write_text(json.dumps(s))
     if gaps_s is not None:
@@ -145,3 +151,32 @@ def test_merge_adds_the_missing_seeds_in_order_and_refuses_a_disagreeing_table(t
         analysis_main(["campaign", str(runs), "--merge", str(doc)])
     assert "navigation_type3 llirl seed 0: the table has -30.00" in capsys.readouterr().err
     assert doc.read_text() == before
+
+
+def test_a_run_at_another_head_init_is_a_row_of_its_own(tmp_path, capsys):
+    """Fig. 7's runs are DaCoRL's at the same seeds as Table I's: the merge must neither
+    refuse them as disagreeing with DaCoRL's row nor add them to it."""
+    from analysis.campaign import HEADER
+
+    doc = tmp_path / "campaign.md"
+    doc.write_text(
+        f"{HEADER}\n|---|---|---|---|---|---|---|---|\n"
+        "| navigation_type1 | DaCoRL | 0 | -10.00 | 1.50 | 4 | 0.90 | 20 |\n"
+    )
+    runs = tmp_path / "out"
+    _run(runs, "navigation_type1", "dacorl", 0, "paper", head_init="random_head")
+    _run(runs, "navigation_type1", "dacorl", 0, "paper", head_init="random")
+    _run(runs, "navigation_type1", "dacorl", 0, "paper", head_init="nearest_head")  # Table I's
+    assert analysis_main(["campaign", str(runs), "--merge", str(doc)]) == 0
+    out = capsys.readouterr().out
+    assert "2 run(s) added" in out and "dacorl@random seed0" in out
+    rows = doc.read_text().splitlines()[2:]
+    assert rows == [
+        "| navigation_type1 | DaCoRL | 0 | -10.00 | 1.50 | 4 | 0.90 | 20 |",
+        "| navigation_type1 | DaCoRL, head init random | 0 | -40.00 | 1.50 | 4 | 0.90 | – |",
+        "| navigation_type1 | DaCoRL, head init random_head | 0 | -40.00 | 1.50 | 4 | 0.90 | – |",
+    ]
+    # the rows it wrote read back as the same runs: a second merge adds nothing, refuses nothing
+    assert analysis_main(["campaign", str(runs), "--merge", str(doc)]) == 0
+    assert "0 run(s) added" in capsys.readouterr().out
+    assert doc.read_text().splitlines()[2:] == rows
