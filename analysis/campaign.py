@@ -154,6 +154,10 @@ def campaign_runs(root: Path, protocol: str | None = "paper") -> list[RunStatus]
     return rows
 
 
+#: a row's printed method label -> the method's name (read back by --merge)
+_LABEL_METHOD = {label: m for m, label in METHOD_LABELS.items()}
+
+
 def _method_key(method: str, head_init: str) -> str:
     return method if head_init == DEFAULT_HEAD_INIT else f"{method}{_AT}{head_init}"
 
@@ -182,7 +186,6 @@ HEADER = (
     "| env | method | seeds | R_bar_ave by seed | forgetting by seed | K_T by seed | ARI by "
     "seed | min per run (median period x periods) |"
 )
-_LABEL_METHOD = {label: m for m, label in METHOD_LABELS.items()}
 
 #: (env, method) -> seed -> the row's five values as printed (R_bar_ave, F, K_T, ARI, min)
 Cells = dict[tuple[str, str], dict[int, list[str]]]
