@@ -32,7 +32,16 @@ import numpy as np
 import pandas as pd
 
 from analysis.aggregate_writers import CSV_COLUMNS, to_csv, to_latex, to_markdown
-from analysis.rliable_bootstrap import LEVEL, REPS, SEED, _seeded, poi, rliable
+from analysis.rliable_bootstrap import (
+    LEVEL,
+    REPS,
+    SEED,
+    _seeded,
+    iqm,
+    poi,
+    rliable,
+    score_distribution,
+)
 from analysis.select import Context
 from analysis.style import BASELINES, ENV_LABELS, METHODS, MUJOCO, NAVIGATION
 
@@ -47,10 +56,12 @@ __all__ = [
     "Family",
     "build",
     "family",
+    "iqm",
     "poi",
     "profiles",
     "replace_missing",
     "rliable",
+    "score_distribution",
     "to_csv",
     "to_latex",
     "to_markdown",
@@ -139,7 +150,7 @@ def _estimate(fam: Family, reps: int) -> None:
     library, metrics = rliable()
 
     def iqm_mean(s):
-        return np.array([metrics.aggregate_iqm(s), metrics.aggregate_mean(s)])
+        return np.array([iqm(s), metrics.aggregate_mean(s)])
 
     with _seeded():
         point, ci = library.get_interval_estimates(
@@ -168,7 +179,9 @@ def profiles(fam: Family, reps: int = REPS):
         return {}, {}
     library, _ = rliable()
     with _seeded():
-        return library.create_performance_profile(fam.scores, TAUS, reps=reps)
+        return library.create_performance_profile(
+            fam.scores, TAUS, custom_profile_func=score_distribution, reps=reps
+        )
 
 
 def build(ctx: Context, reps: int = REPS) -> list[Family]:

@@ -1,6 +1,9 @@
 """The rliable library (Agarwal et al., NeurIPS 2021) as :mod:`analysis.aggregate` uses it:
 its import (:func:`rliable`), the bootstrap's settings, numpy's global generator seeded per call
-(:func:`_seeded`), and a fast probability of improvement (:func:`poi`)."""
+(:func:`_seeded`), and fast equivalents of three rliable functions that the bootstrap calls
+once per resample (:func:`poi`, :func:`iqm`, :func:`score_distribution`): the same numbers bit
+for bit, without a Python or scipy call per resample and threshold (tests check them against
+rliable's)."""
 
 from __future__ import annotations
 
@@ -54,3 +57,22 @@ def poi(x: np.ndarray, y: np.ndarray) -> float:
     gt = (x[:, None, :] > y[None, :, :]).mean(axis=(0, 1))
     eq = (x[:, None, :] == y[None, :, :]).mean(axis=(0, 1))
     return float(np.mean(gt + 0.5 * eq))
+
+
+def iqm(scores: np.ndarray) -> float:
+    """rliable.metrics.aggregate_iqm (scipy's 25% trim_mean over every run and env) as scipy
+    computes it, the same partition and the same mean, without scipy's per-call array-API
+    wrapper, which was most of the aggregate bootstrap's time."""
+    a = np.ravel(np.asarray(scores, dtype=float))
+    low = int(0.25 * a.size)
+    high = a.size - low
+    return float(np.mean(np.partition(a, (low, high - 1))[low:high]))
+
+
+def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """rliable's score distribution: at each tau, the fraction of all runs' scores above it.
+    rliable evaluates it with np.vectorize, one Python call per tau per resample (1.6 million
+    calls for the profile figure); this compares every score with every tau at once. Each
+    fraction is a count over the same n, so the floats are the same."""
+    s = np.ravel(np.asarray(scores))[:, None]
+    return (s > np.asarray(taus)[None, :]).mean(axis=0)

@@ -7,10 +7,12 @@
     python -m bench --envs navigation_type1 navigation_type3 --repeats 30
     python -m bench --envs hopper halfcheetah ant     # MuJoCo: where an iteration's time goes
     python -m bench --logging       # also the cost of logging a protocol=quick run
+    python -m bench --mujoco --floors --aggregate   # the aggregate bootstrap alone
 
 Navigation envs are timed by bench.navigation, MuJoCo envs by bench.locomotion (half the
 repeats, at least 5), the ``--floors`` envs by bench.mujoco_floors against bench.floors and
-``--logging`` by bench.logging_cost; a table, or ``--json``.
+``--logging`` by bench.logging_cost, ``--aggregate`` by bench.aggregate; a table, or
+``--json``.
 """
 
 from __future__ import annotations
@@ -57,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
         "--logging",
         action="store_true",
         help="also the cost of both sinks for a quick run's records",
+    )
+    ap.add_argument(
+        "--aggregate",
+        action="store_true",
+        help="also rliable's aggregate bootstrap against the fast statistics the analysis uses",
     )
     ap.add_argument(
         "--quick-wall-s",
@@ -122,6 +129,11 @@ def main(argv: list[str] | None = None) -> None:
         from bench.logging_cost import bench_logging
 
         logging_cost = bench_logging(args.quick_wall_s)
+    aggregate = None
+    if args.aggregate:
+        from bench.aggregate import bench_aggregate
+
+        aggregate = bench_aggregate()
     if args.json:
         print(
             json.dumps(
@@ -130,12 +142,17 @@ def main(argv: list[str] | None = None) -> None:
                     "locomotion": loco,
                     "floors": floors,
                     "logging": logging_cost,
+                    "aggregate": aggregate,
                 },
                 indent=2,
             )
         )
         return
     _print_table(results, loco, floors, logging_cost)
+    if aggregate:
+        from bench.aggregate import print_aggregate
+
+        print_aggregate(aggregate)
 
 
 if __name__ == "__main__":

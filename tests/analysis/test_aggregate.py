@@ -51,6 +51,28 @@ def test_probability_of_improvement_is_rliables():
     assert agg.poi(x, x) == pytest.approx(0.5)
 
 
+def test_the_fast_iqm_and_score_distribution_are_rliables_bit_for_bit():
+    """The published figures and aggregate tables are compared byte for byte, so the fast
+    versions must give rliable's floats exactly, ties and all sizes included."""
+    library, metrics = agg.rliable()
+    rng = np.random.default_rng(2)
+    for runs, envs in [(1, 1), (2, 3), (3, 3), (5, 3), (7, 2), (5, 1)]:
+        for _ in range(10):
+            s = np.round(rng.normal(0.5, 0.6, size=(runs, envs)), 1)  # rounding makes ties
+            assert agg.iqm(s) == metrics.aggregate_iqm(s)
+            got = agg.score_distribution(s, agg.TAUS)
+            want = library.score_distributions(s, agg.TAUS)
+            assert got.shape == want.shape and np.array_equal(got, want)
+    s = np.array([[0.0, 1.0], [0.5, 1.5]])
+    assert agg.score_distribution(s, np.array([-1.0, 0.0, 1.0, 2.0])).tolist() == [
+        1.0,
+        0.75,  # 0.0 is not above 0.0
+        0.25,
+        0.0,
+    ]
+    assert agg.iqm(np.array([[0.0, 10.0], [1.0, 2.0]])) == 1.5  # the middle two of four
+
+
 def test_scores_are_scaled_by_the_methods_not_told_the_labels():
     ctx = _ctx({"naive": 0.0, "cdkd": 4.0, "dacorl": 8.0, "oracle": 30.0})
     fam = agg.family(ctx, "navigation", "Navigation", NAV, reps=200)
