@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.detector import detector_assignments
 from analysis.grids import log_grid
 
 
@@ -117,18 +118,23 @@ class DetectionStudy:
     def intervals_full_grid(
         self, k_max: int = 8, grid: np.ndarray | None = None
     ) -> dict[int, list[float]]:
-        """Same as :meth:`intervals` evaluating every grid point (no monotonicity assumed: a K
-        reached again after a larger one would widen its range over the other's)."""
+        """What :meth:`intervals` should give, from K_T at every grid point (no monotonicity
+        assumed: a K reached again after a larger one would widen its range over the other's).
+
+        The points are detected by the vectorised detector (:mod:`analysis.detector`), a
+        second implementation of SPEC 2.2, not by the runner's ``CRPContextDetector`` that
+        :meth:`intervals` calls: equality checks the bisection and the two detectors at once,
+        and takes seconds where 12,102 scalar detections took minutes."""
         grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
         out: dict[int, list[float]] = {}
-        for a in grid:
-            k = self.k_of(a)
+        for a, k in zip(grid, self.k_on_grid(grid), strict=True):
             if k <= k_max:
-                lo, hi = out.setdefault(k, [float(a), float(a)])
-                out[k] = [min(lo, float(a)), max(hi, float(a))]
+                lo, hi = out.setdefault(int(k), [float(a), float(a)])
+                out[int(k)] = [min(lo, float(a)), max(hi, float(a))]
         return dict(sorted(out.items()))
 
     def k_on_grid(self, grid: np.ndarray | None = None) -> np.ndarray:
-        """K_T at every point of ``grid`` (default :func:`log_grid`)."""
+        """K_T at every point of ``grid`` (default :func:`log_grid`), by the vectorised
+        detector (see :meth:`intervals_full_grid`)."""
         grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
-        return np.array([self.k_of(a) for a in grid])
+        return detector_assignments(self.features, self.sigma, grid)[1]

@@ -72,6 +72,9 @@ class _Steps(DetectionStudy):
         self.calls += 1
         return self.ks[int(np.searchsorted(self.edges, alpha, side="right"))]
 
+    def k_on_grid(self, grid=None) -> np.ndarray:
+        return np.array([self.k_of(a) for a in (log_grid() if grid is None else grid)])
+
 
 def test_bisection_on_a_known_step_function():
     g = log_grid()
@@ -101,8 +104,10 @@ def test_bisection_equals_every_grid_point_on_a_real_sequence(det):
     fast = st.intervals()
     assert sorted(fast) == list(range(1, 9))
     g = log_grid()
-    full = st.with_sigma(st.sigma).intervals_full_grid()  # a fresh memo: every point computed
+    full = st.intervals_full_grid()  # every point, by the other implementation of the detector
     assert fast == full
+    some = log_grid()[::97]  # the two detectors agree point by point, not only on the ranges
+    assert st.k_on_grid(some).tolist() == [st.detect(a).num_contexts for a in some]
     assert fast == {int(k): v for k, v in det["intervals"]["navigation_type2"]["0"].items()}
     for a, b in itertools.pairwise(sorted(fast)):  # adjacent ranges: neighbouring points
         i, j = np.searchsorted(g, fast[a][1]), np.searchsorted(g, fast[b][0])
