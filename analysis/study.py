@@ -127,10 +127,10 @@ class DetectionStudy:
         and takes seconds where 12,102 scalar detections took minutes."""
         grid = log_grid() if grid is None else np.asarray(grid, dtype=float)
         out: dict[int, list[float]] = {}
-        for a, k in zip(grid, self.k_on_grid(grid), strict=True):
+        for a, k in zip(grid.tolist(), self.k_on_grid(grid).tolist(), strict=True):
             if k <= k_max:
-                lo, hi = out.setdefault(int(k), [float(a), float(a)])
-                out[int(k)] = [min(lo, float(a)), max(hi, float(a))]
+                lo, hi = out.setdefault(k, [a, a])
+                out[k] = [min(lo, a), max(hi, a)]
         return dict(sorted(out.items()))
 
     def k_on_grid(self, grid: np.ndarray | None = None) -> np.ndarray:

@@ -76,7 +76,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _print_table(
-    results: list[dict], loco: list[dict], floors: list[dict], logging_cost: dict | None
+    results: list[dict],
+    loco: list[dict],
+    floors: list[dict],
+    logging_cost: dict | None,
+    aggregate: dict | None,
 ) -> None:
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
@@ -104,6 +108,10 @@ def _print_table(
             f"{c['mcap_s']:.2f}, rerun {c['rerun_s']:.2f}) = {c['overhead_pct']:.2f}% of "
             f"{c['quick_run_wall_s']:.0f} s ({c['quick_run_wall_source']})"
         )
+    if aggregate:
+        from bench.aggregate import print_aggregate
+
+        print_aggregate(aggregate)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -148,11 +156,7 @@ def main(argv: list[str] | None = None) -> None:
             )
         )
         return
-    _print_table(results, loco, floors, logging_cost)
-    if aggregate:
-        from bench.aggregate import print_aggregate
-
-        print_aggregate(aggregate)
+    _print_table(results, loco, floors, logging_cost, aggregate)
 
 
 if __name__ == "__main__":
