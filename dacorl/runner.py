@@ -47,8 +47,9 @@ __all__ = ["EXIT_INTERRUPTED", "Interrupted", "RunDirInUse", "StorageError", "ru
 
 PAPER_PROTOCOL = "1000 iterations per task, a test every 100 (protocol=paper)"
 # Measured single-core run times (docs/scaling.md "Cost of the full reproduction"; navigation
-# at the paper's protocol: the campaign's runs, two at a time, docs/campaign.md), said before a
-# long run starts so nobody is surprised by a many-hour Ant run. (env, protocol[, method]).
+# at the paper's protocol: the campaign's runs, two at a time, docs/campaign.md, on the two
+# kinds of CPU it ran on), said before a long run starts so nobody is surprised by a many-hour
+# Ant run. (env, protocol[, method]).
 EXPECTED_TIME = {
     ("hopper", "paper"): "0.8-2.2 h",
     ("halfcheetah", "paper"): "2.7-3.0 h",  # measured, two runs side by side (docs/scaling.md)
@@ -56,9 +57,9 @@ EXPECTED_TIME = {
     ("hopper", "quick"): "about 35 min",
     ("halfcheetah", "quick"): "about 33 min",
     ("ant", "quick"): "1.6-2.5 h",  # 96 CPU-min measured; 2 h 26 min on a shared core
-    ("navigation", "paper"): "17-26 min",
+    ("navigation", "paper"): "14-26 min, up to 75 on a 2.0 GHz AMD EPYC",
     # its distillation into every head at each period's end (docs/campaign.md, measured)
-    ("navigation", "paper", "cdkd"): "37-58 min",
+    ("navigation", "paper", "cdkd"): "20-61 min",
     ("navigation", "quick"): "about 2.5 min",
 }
 EXIT_INTERRUPTED = 75  # EX_TEMPFAIL: "try again": the run is resumable
@@ -174,7 +175,9 @@ def log_start(cfg, setup: RunSetup, st: RunState, resumed: bool) -> None:
     key = "navigation" if cfg.env.family == "navigation" else cfg.env.name
     expected = EXPECTED_TIME.get((key, p.name, cfg.method.name), EXPECTED_TIME.get((key, p.name)))
     if expected and T == 50:
-        log.info("expected time of this run on one core here: %s", expected)
+        log.info(
+            "expected time of this run on one core (measured, two runs side by side): %s", expected
+        )
 
 
 class StorageError(Interrupted):
