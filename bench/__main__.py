@@ -8,10 +8,12 @@
     python -m bench --envs hopper halfcheetah ant     # MuJoCo: where an iteration's time goes
     python -m bench --logging       # also the cost of logging a protocol=quick run
     python -m bench --mujoco --floors --aggregate   # the aggregate bootstrap alone
+    python -m bench --mujoco --floors --startup     # launch/train.py refusing bad input
 
 Navigation envs are timed by bench.navigation, MuJoCo envs by bench.locomotion (half the
 repeats, at least 5), the ``--floors`` envs by bench.mujoco_floors against bench.floors and
-``--logging`` by bench.logging_cost, ``--aggregate`` by bench.aggregate; a table, or
+``--logging`` by bench.logging_cost, ``--aggregate`` by bench.aggregate, ``--startup`` by
+bench.startup; a table, or
 ``--json``.
 """
 
@@ -66,6 +68,11 @@ def _parser() -> argparse.ArgumentParser:
         help="also rliable's aggregate bootstrap against the fast statistics the analysis uses",
     )
     ap.add_argument(
+        "--startup",
+        action="store_true",
+        help="also how long launch/train.py takes to refuse bad input, beside torch's import",
+    )
+    ap.add_argument(
         "--quick-wall-s",
         type=float,
         default=None,
@@ -81,6 +88,7 @@ def _print_table(
     floors: list[dict],
     logging_cost: dict | None,
     aggregate: dict | None,
+    startup: dict | None = None,
 ) -> None:
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
@@ -112,6 +120,10 @@ def _print_table(
         from bench.aggregate import print_aggregate
 
         print_aggregate(aggregate)
+    if startup:
+        from bench.startup import print_startup
+
+        print_startup(startup)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -142,6 +154,11 @@ def main(argv: list[str] | None = None) -> None:
         from bench.aggregate import bench_aggregate
 
         aggregate = bench_aggregate()
+    startup = None
+    if args.startup:
+        from bench.startup import bench_startup
+
+        startup = bench_startup()
     if args.json:
         print(
             json.dumps(
@@ -151,12 +168,13 @@ def main(argv: list[str] | None = None) -> None:
                     "floors": floors,
                     "logging": logging_cost,
                     "aggregate": aggregate,
+                    "startup": startup,
                 },
                 indent=2,
             )
         )
         return
-    _print_table(results, loco, floors, logging_cost, aggregate)
+    _print_table(results, loco, floors, logging_cost, aggregate, startup)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,6 @@ from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
 from dacorl.config import ConfigError, register_configs, validate  # noqa: E402
-from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run  # noqa: E402
 
 register_configs()
 CONF = str(Path(__file__).resolve().parent.parent / "conf")
@@ -75,6 +74,10 @@ def main(cfg: DictConfig) -> float:
         print(f"Error: {e}", file=sys.stderr)
         sys.exit(2)
     save_hydra_files(out_dir, cfg)
+    # torch loads here, once the config is good: bad input is refused in about a second
+    # rather than after torch's import (docs/speed.md, "Start-up")
+    from dacorl.runner import EXIT_INTERRUPTED, Interrupted, run
+
     try:
         return run(cfg, out_dir)["R_bar_ave"]
     except Interrupted as e:

@@ -112,6 +112,33 @@ def test_bad_input_stops_with_one_line_and_leaves_no_run_dir(
     assert not run_dir.exists()
 
 
+_REFUSE_IN_PROCESS = """
+import runpy, sys
+sys.argv = ["launch/train.py", "context.alpha=-1", "protocol=smoke", "hydra.run.dir={run}"]
+try:
+    runpy.run_path("launch/train.py", run_name="__main__")
+except SystemExit as e:
+    print("exit", e.code)
+print("torch loaded:", "torch" in sys.modules)
+"""
+
+
+def test_bad_input_is_refused_before_torch_loads(tmp_path):
+    """The entry point imports the runner (torch) only after the checks: a refusal costs about
+    a second, not torch's import (docs/speed.md, "Start-up")."""
+    import subprocess
+    import sys
+
+    repo = CONF.parent
+    code = _REFUSE_IN_PROCESS.format(run=tmp_path / "run")
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=repo, capture_output=True, text=True, timeout=120
+    )
+    assert "context.alpha must be >= 0" in proc.stderr
+    assert proc.stdout.split("\n")[:2] == ["exit 2", "torch loaded: False"], proc.stdout
+    assert not (tmp_path / "run").exists()
+
+
 def test_non_writable_output_dir(run_train, tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir()
