@@ -9,11 +9,12 @@
     python -m bench --logging       # also the cost of logging a protocol=quick run
     python -m bench --mujoco --floors --aggregate   # the aggregate bootstrap alone
     python -m bench --mujoco --floors --startup     # launch/train.py refusing bad input
+    python -m bench --mujoco --floors --figures     # the figures' caption wrapping
 
 Navigation envs are timed by bench.navigation, MuJoCo envs by bench.locomotion (half the
 repeats, at least 5), the ``--floors`` envs by bench.mujoco_floors against bench.floors and
 ``--logging`` by bench.logging_cost, ``--aggregate`` by bench.aggregate, ``--startup`` by
-bench.startup; a table, or
+bench.startup, ``--figures`` by bench.figures; a table, or
 ``--json``.
 """
 
@@ -73,6 +74,12 @@ def _parser() -> argparse.ArgumentParser:
         help="also how long launch/train.py takes to refuse bad input, beside torch's import",
     )
     ap.add_argument(
+        "--figures",
+        action="store_true",
+        help="also every figure from the published results, captions wrapped by bisection "
+        "against matplotlib's wrap=True",
+    )
+    ap.add_argument(
         "--quick-wall-s",
         type=float,
         default=None,
@@ -89,6 +96,7 @@ def _print_table(
     logging_cost: dict | None,
     aggregate: dict | None,
     startup: dict | None = None,
+    figures: dict | None = None,
 ) -> None:
     for r in results:
         print(f"{r['env']} (median of {r['repeats']}, ms per training iteration)")
@@ -124,6 +132,10 @@ def _print_table(
         from bench.startup import print_startup
 
         print_startup(startup)
+    if figures:
+        from bench.figures import print_figures
+
+        print_figures(figures)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -159,6 +171,11 @@ def main(argv: list[str] | None = None) -> None:
         from bench.startup import bench_startup
 
         startup = bench_startup()
+    figures = None
+    if args.figures:
+        from bench.figures import bench_figures
+
+        figures = bench_figures()
     if args.json:
         print(
             json.dumps(
@@ -169,12 +186,13 @@ def main(argv: list[str] | None = None) -> None:
                     "logging": logging_cost,
                     "aggregate": aggregate,
                     "startup": startup,
+                    "figures": figures,
                 },
                 indent=2,
             )
         )
         return
-    _print_table(results, loco, floors, logging_cost, aggregate, startup)
+    _print_table(results, loco, floors, logging_cost, aggregate, startup, figures)
 
 
 if __name__ == "__main__":

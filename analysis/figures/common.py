@@ -53,9 +53,52 @@ def _no_data(ax, text: str = NO_RUNS) -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4")
 
 
+CAPTION_FONTSIZE = 7
+
+
+def _wrapped(fig, text: str, fontsize: float = CAPTION_FONTSIZE) -> str:
+    """``text`` broken into lines no wider than ``fig``, as matplotlib's ``wrap=True`` breaks
+    them in the PNG (measured at ``savefig.dpi``, where Agg's hinted text is widest), found
+    once by bisection on each line's word count; the PDF gets the same lines. ``wrap=True``
+    instead measures at every draw (four per figure: a tight bounding box and a draw, for PDF
+    and PNG), trying each line's candidates from the longest down, about 3 ms a measurement of
+    a long caption: a fifth of a figure build's time (docs/speed.md, "Figures")."""
+    dpi = fig.dpi
+    fig.set_dpi(plt.rcParams["savefig.dpi"])
+    renderer = fig.canvas.get_renderer()
+    width = fig.bbox.width
+    probe = fig.text(0.0, 0.0, "", fontsize=fontsize)
+
+    def fits(line: str) -> bool:
+        probe.set_text(line)
+        return probe.get_window_extent(renderer).width <= width
+
+    lines = []
+    for paragraph in text.split("\n"):
+        words = paragraph.split(" ")
+        while words:
+            lo, hi = 1, len(words)  # the most words that fit; one word always goes on a line
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                lo, hi = (mid, hi) if fits(" ".join(words[:mid])) else (lo, mid - 1)
+            lines.append(" ".join(words[:lo]))
+            words = words[lo:]
+    probe.remove()
+    fig.set_dpi(dpi)
+    return "\n".join(lines)
+
+
 def _caption(fig, captions: dict | None, name: str, text: str) -> None:
-    """The caption under the figure, and in captions.md."""
-    fig.text(0.0, -0.01, text, ha="left", va="top", fontsize=7, color="0.25", wrap=True)
+    """The caption under the figure, and in captions.md (unwrapped)."""
+    fig.text(
+        0.0,
+        -0.01,
+        _wrapped(fig, text),
+        ha="left",
+        va="top",
+        fontsize=CAPTION_FONTSIZE,
+        color="0.25",
+    )
     if captions is not None:
         captions[name] = text
 
