@@ -61,9 +61,9 @@ EXPERIMENTS = {
 
 
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory) -> Path:
-    """One cache for the module: detection (Table VII) is computed once."""
-    return tmp_path_factory.mktemp("analysis-cache")
+def cache_dir(tmp_path_factory, warm_cache) -> Path:
+    """One cache for the module, the detection results (Table VII) already in it."""
+    return warm_cache(tmp_path_factory.mktemp("analysis-cache"))
 
 
 @pytest.fixture(scope="module")

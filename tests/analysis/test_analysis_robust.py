@@ -33,9 +33,9 @@ TINY = [
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory) -> str:
-    """One cache for the module: the detection results (Table VII) are computed once."""
-    return str(tmp_path_factory.mktemp("cache"))
+def cache(tmp_path_factory, warm_cache) -> str:
+    """One cache for the module, the detection results (Table VII) already in it."""
+    return str(warm_cache(tmp_path_factory.mktemp("cache")))
 
 
 def _summary() -> dict:

@@ -88,7 +88,7 @@ def _dacorl_cell(out: Path) -> dict:
     return next(r for r in rows if r["column"] == "navigation_type1")
 
 
-def test_a_variant_run_is_reported_and_kept_out_of_table1(tmp_path):
+def test_a_variant_run_is_reported_and_kept_out_of_table1(tmp_path, warm_cache):
     runs = tmp_path / "runs"
     shutil.copytree(DACORL_T1, runs / "table1/dacorl")
     (variant,) = smoke_dirs(
@@ -103,7 +103,7 @@ def test_a_variant_run_is_reported_and_kept_out_of_table1(tmp_path):
             ]
         },
     ).values()
-    cache = tmp_path / "cache"
+    cache = warm_cache(tmp_path / "cache")
     out = tmp_path / "tables"
     args = ["tables", "--runs", str(runs), "--out", str(out), "--cache", str(cache)]
 

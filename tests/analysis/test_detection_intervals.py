@@ -33,9 +33,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def det(tmp_path_factory) -> dict:
-    """Defaults and intervals of the navigation envs, computed once (a fresh cache)."""
-    return detection_results(list(NAVIGATION), tmp_path_factory.mktemp("detection-cache"))
+def det(detection_file) -> dict:
+    """Defaults and intervals, computed once for the session's workers (a fresh cache; the
+    MuJoCo envs have defaults and no intervals)."""
+    return json.loads(detection_file.read_text())
 
 
 # -- the grids ---------------------------------------------------------------------------------

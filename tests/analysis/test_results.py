@@ -19,8 +19,8 @@ RUNS = REPO / "tests" / "fixtures" / "runs"
 
 
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("results-cache")
+def cache_dir(tmp_path_factory, warm_cache) -> Path:
+    return warm_cache(tmp_path_factory.mktemp("results-cache"))
 
 
 @pytest.fixture(scope="module")
