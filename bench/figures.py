@@ -57,13 +57,10 @@ def bench_figures(repeats: int = 2, runs: Path | None = None) -> dict:
         def build(way: str) -> None:
             out = Path(tmp) / way
             args = ["figures", "--runs", str(runs), "--out", str(out), "--cache", str(cache)]
-            with contextlib.redirect_stdout(None):
+            patch = _wrap_true() if way == "wrap_true" else contextlib.nullcontext()
+            with contextlib.redirect_stdout(None), patch:
                 t0 = time.perf_counter()
-                if way == "wrap_true":
-                    with _wrap_true():
-                        analysis_main(args)
-                else:
-                    analysis_main(args)
+                analysis_main(args)
                 times[way].append(time.perf_counter() - t0)
 
         build("bisection")  # warms the cache (detection, loaded runs); not counted
